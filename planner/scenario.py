@@ -1,0 +1,211 @@
+"""Scenario files: start, goal, obstacles and planner settings, loaded into frozen dataclasses."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from modelgen.spec import Robot, SpecError, TableReader, load_robot, read_toml
+
+__all__ = ["Obstacle", "Goal", "Start", "PlannerSettings", "Scenario", "load_scenario",
+           "apply_overrides", "PLANNERS"]
+
+PLANNERS = ("birrt-pvm", "rrt-pvm", "birrt-torque")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    center: tuple[float, float]
+    size: tuple[float, float]     # full side lengths (m), before inflation
+    angle: float                  # rad
+
+
+@dataclass(frozen=True)
+class Start:
+    sat_angle: float              # rad
+    joints: tuple[float, ...]     # rad
+
+
+@dataclass(frozen=True)
+class Goal:
+    tip_position: tuple[float, float]
+    tip_angle: float              # rad
+    sat_angle_range: tuple[float, float]   # rad
+    position_tolerance: float = 0.05       # m
+    angle_tolerance: float = math.radians(5.0)   # rad
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Every planner setting; a scenario's [planner] table and --set override the defaults."""
+    planner: str = "birrt-pvm"
+    iterations: int = 10000       # main-loop iterations; each extends both trees
+    seed: int = 1
+    dt: float = 0.3               # s of dynamics per extension (RK4 substeps inside)
+    g1: float = 1.0               # pseudo-velocity gain (1/s), Eq. 22
+    gu: float = 2.0               # torque gain (N m s / rad), Eq. 24
+    torque_scaling: str = "none"  # "none" or "inertia": u = Gu H* (θ̇* − θ̇)
+    connect_every: int = 5        # k: every k-th iteration a tree grows toward the other's closest node
+    batch: int = 8                # extensions per tree evaluated in one compiled call
+    joint_rate_bound: float = 0.4     # rad/s, velocity bound of random samples
+    sat_rate_bound: float = 0.05      # rad/s
+    edge_resolution: float = 0.02     # rad: largest joint step between collision-checked states
+    pep_angle_step_deg: float = 1.0   # sampling of the final satellite angle range
+    pep_starts: int = 24              # Newton starts per sampled satellite angle
+    smooth_points: int = 200          # n_p, cosine-spaced points of the resampled path
+    smooth_window: int = 10           # z of the shortcutting step
+    smooth_sweeps: int = 20           # passes of the shortcutting step
+    sample_rate: float = 100.0        # Hz of trajectory.csv
+    torque_permutation_level: float = 1.0   # fraction of max torque used by birrt-torque
+
+    def replace(self, **changes) -> "PlannerSettings":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    path: str
+    robot: Robot
+    duration: float
+    start: Start
+    goal: Goal
+    margin: float
+    obstacles: tuple[Obstacle, ...]
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
+
+
+def _settings_from_table(path, reader: TableReader, base: PlannerSettings) -> PlannerSettings:
+    changes = {}
+    for f in dataclasses.fields(PlannerSettings):
+        if reader.has(f.name):
+            changes[f.name] = _coerce_setting(path, reader.key(f.name), f, reader.raw(f.name, ""))
+    reader.done()
+    return _checked_settings(path, base.replace(**changes))
+
+
+def _coerce_setting(path, key: str, f: dataclasses.Field, value):
+    kind = type(getattr(PlannerSettings(), f.name))
+    if kind is int and isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    if kind is str and isinstance(value, str):
+        return value
+    raise SpecError(path, key, f"{'an integer' if kind is int else 'a number' if kind is float else 'a string'}, "
+                               f"got {value!r}")
+
+
+def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
+    if s.planner not in PLANNERS:
+        raise SpecError(path, "planner.planner", f"one of {', '.join(PLANNERS)}, got {s.planner!r}")
+    if s.torque_scaling not in ("none", "inertia"):
+        raise SpecError(path, "planner.torque_scaling", f"'none' or 'inertia', got {s.torque_scaling!r}")
+    positive = ["iterations", "dt", "g1", "gu", "connect_every", "batch", "joint_rate_bound", "sat_rate_bound",
+                "edge_resolution", "pep_angle_step_deg", "pep_starts", "smooth_window", "sample_rate",
+                "torque_permutation_level"]
+    for name in positive:
+        if getattr(s, name) <= 0:
+            raise SpecError(path, f"planner.{name}", f"a positive value, got {getattr(s, name)!r}")
+    if s.smooth_points < 3:
+        raise SpecError(path, "planner.smooth_points", f"at least 3, got {s.smooth_points}")
+    if s.smooth_sweeps < 0:
+        raise SpecError(path, "planner.smooth_sweeps", f"0 or more, got {s.smooth_sweeps}")
+    return s
+
+
+def apply_overrides(scenario: Scenario, assignments: list[str], source: str = "--set") -> Scenario:
+    """Apply ``key=value`` planner-setting overrides (values parsed as TOML scalars)."""
+    import tomllib
+    table = {}
+    for item in assignments:
+        key, sep, value = item.partition("=")
+        key = key.strip().removeprefix("planner.")
+        if not sep or not key:
+            raise SpecError(source, item, "key=value")
+        try:
+            table[key] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            table[key] = value.strip()       # a bare word: a string setting such as planner=rrt-pvm
+    reader = TableReader(source, table, "planner")
+    return dataclasses.replace(scenario, settings=_settings_from_table(source, reader, scenario.settings))
+
+
+def load_scenario(path: Path | str) -> Scenario:
+    path = Path(path)
+    root = TableReader(path, read_toml(path), "")
+    name = root.string("name")
+    robot_rel = root.string("robot")
+    robot_path = (path.parent / robot_rel)
+    if not robot_path.is_file():
+        raise SpecError(path, "robot", f"a robot file path relative to the scenario; {robot_path} does not exist")
+    robot = load_robot(robot_path)
+    duration = root.number("duration", positive=True)
+
+    st = root.sub("start")
+    start = Start(sat_angle=math.radians(st.number("satellite_angle_deg")),
+                  joints=tuple(math.radians(v) for v in st.vector("joints_deg", robot.n)))
+    st.done()
+    for i, (qi, link) in enumerate(zip(start.joints, robot.links)):
+        lo, hi = link.joint_limits
+        if not lo <= qi <= hi:
+            raise SpecError(path, f"start.joints_deg[{i}]",
+                            f"a value inside the joint limits [{math.degrees(lo):g}, {math.degrees(hi):g}] deg "
+                            f"of {robot.path}, got {math.degrees(qi):g}")
+
+    g = root.sub("goal")
+    lo, hi = g.interval("satellite_angle_range_deg")
+    goal = Goal(tip_position=g.vector("tip_position", 2), tip_angle=math.radians(g.number("tip_angle_deg")),
+                sat_angle_range=(math.radians(lo), math.radians(hi)),
+                position_tolerance=g.number("position_tolerance", positive=True, default=0.05),
+                angle_tolerance=math.radians(g.number("angle_tolerance_deg", positive=True, default=5.0)))
+    g.done()
+
+    c = root.sub("collision")
+    margin = c.number("margin", nonnegative=True)
+    c.done()
+
+    obstacles = []
+    if root.has("obstacles"):
+        for i, table in enumerate(root.table_list("obstacles")):
+            t = TableReader(path, table, f"obstacles[{i}]")
+            obstacles.append(Obstacle(center=t.vector("center", 2), size=t.vector("size", 2, positive=True),
+                                      angle=math.radians(t.number("angle_deg", default=0.0))))
+            t.done()
+    else:
+        root.raw("obstacles", "", default=None)
+
+    settings = PlannerSettings()
+    if root.has("planner"):
+        settings = _settings_from_table(path, root.sub("planner"), settings)
+    else:
+        root.raw("planner", "", default=None)
+    root.done()
+
+    scenario = Scenario(name=name, path=str(path), robot=robot, duration=duration, start=start, goal=goal,
+                        margin=margin, obstacles=tuple(obstacles), settings=settings)
+    _check_reach(path, scenario)
+    return scenario
+
+
+def _check_reach(path, sc: Scenario) -> None:
+    """A necessary condition on the goal: the wrist (tip minus the last link) must lie within
+    the arm's reach of joint 1 for some satellite pose.  Joint 1 moves with the satellite, but
+    never farther from the system CoM than the mount plus the whole arm's CoM shift allow."""
+    r = sc.robot
+    reach = sum(l.length for l in r.links[:-1])
+    mount = math.hypot(*r.satellite.mount)
+    arm = sum(l.length for l in r.links) + mount
+    # |joint1 − r_sys| <= |mount| + |r_s − r_sys| <= |mount| + (m_links / M) * arm
+    joint1_max = mount + (r.total_mass - r.satellite.mass) / r.total_mass * arm
+    # The system CoM is the start pose's; bound it as the satellite CoM (at 0) plus the same shift.
+    com_shift = (r.total_mass - r.satellite.mass) / r.total_mass * arm
+    last = r.links[-1].length
+    wx = sc.goal.tip_position[0] - last * math.cos(sc.goal.tip_angle)
+    wy = sc.goal.tip_position[1] - last * math.sin(sc.goal.tip_angle)
+    if math.hypot(wx, wy) > joint1_max + reach + com_shift:
+        raise SpecError(path, "goal.tip_position",
+                        f"a point the arm can reach: the wrist would be {math.hypot(wx, wy):.3f} m from the "
+                        f"satellite's start position, beyond the arm's reach "
+                        f"({joint1_max + reach + com_shift:.3f} m)")
