@@ -44,6 +44,8 @@ def cache_key(robot: Robot) -> dict:
         "cflags": list(CFLAGS),
         "rk4_substeps": RK4_SUBSTEPS,
         "gauss_points": GAUSS_POINTS,
+        "templates_sha256": hashlib.sha256(b"".join(
+            t.read_bytes() for t in sorted((Path(__file__).parent / "templates").glob("*.c")))).hexdigest(),
     }
 
 

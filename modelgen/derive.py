@@ -169,7 +169,7 @@ FUNCTION_DOCS = {
     "full_momentum": "linear momentum (Px, Py) and angular momentum about the origin",
     "full_com": "system CoM of the full system",
     "propagate": "RK4 with constant torque over signed dt: the states after each substep (S x (2+2n))",
-    "extend_pvm": "PVM extension: torque toward a seed, saturated, then propagate (S x (2+2n), u)",
+    "extend_pvm": "PVM extension toward a seed; gains = (G1, Gu, dt, direction, vmax, inertia scaling 0/1): saturated torque, then propagate (S x (2+2n), u)",
     "sat_angle_increment": "satellite-angle change along the straight joint path q0 -> q1 (line integral)",
 }
 
@@ -268,14 +268,22 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
     # PVM (paper Eqs. 22-24): pseudo-velocity toward the seed, the achievable joint rate
     # closest to it in closed form, a saturated torque.  direction = -1 for tree 2.
     seed = ca.SX.sym("seed", 1 + n)
-    gains = ca.SX.sym("gains", 4)     # G1, Gu, dt, direction
-    g1, gu, step, direction = gains[0], gains[1], gains[2], gains[3]
+    gains = ca.SX.sym("gains", 6)     # G1, Gu, dt, direction, largest pseudo-velocity, inertia scaling
+    g1, gu, step, direction, vmax, by_inertia = (gains[i] for i in range(6))
     qv_pv = direction * g1 * (seed - x0[:n + 1])
+    # Scaled down (direction kept) so that no component exceeds vmax: node velocities stay in
+    # the bounded velocity box that seeds are drawn from, so the metric's rate terms stay comparable.
+    qv_pv = qv_pv * ca.fmin(1, vmax / ca.fmax(ca.mmax(ca.fabs(qv_pv)), 1e-300))
     a = f_js(x0[1:n + 1]).T
     rhs_pv = qv_pv[1:] + a * qv_pv[0]
     qdot_star = rhs_pv - a * (ca.dot(a, rhs_pv) / (1 + ca.dot(a, a)))   # (I + a aᵀ)⁻¹ by Sherman-Morrison
     umax = ca.DM([l.max_torque for l in robot.links])
-    torque = ca.fmin(ca.fmax(direction * gu * (qdot_star - x0[n + 2:]), -umax), umax)
+    # Eq. 24, u = Gu (θ̇* − θ̇); with inertia scaling (by_inertia = 1) u = Gu H* (θ̇* − θ̇), which
+    # makes the velocity correction per unit time the same for light and heavy joints.
+    rate_error = qdot_star - x0[n + 2:]
+    h_near = ca.substitute(hstar, q, x0[1:n + 1])
+    shaped = by_inertia * (h_near @ rate_error) + (1 - by_inertia) * rate_error
+    torque = ca.fmin(ca.fmax(direction * gu * shaped, -umax), umax)
 
     # Satellite-angle change along a straight joint segment: ∫ J_s(q(s)) (q1 - q0) ds.
     q0, q1 = ca.SX.sym("q0", n), ca.SX.sym("q1", n)

@@ -58,8 +58,23 @@ def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str) -> 
             nnz_out=", ".join(str(f.nnz_out(i)) for i in range(f.n_out()))))
         h_text += (f"\nint {f.name()}_batch(casadi_int n, const casadi_real** arg, "
                    f"const casadi_int* stride, casadi_real** res);\n")
+    collision = _collision_source(prefix, funcs)
+    h_text += (f"\nint {prefix}_valid_configurations(casadi_int n, const double* cfg, const double* com, "
+               f"const double* limits, const double* obstacles, casadi_int n_obst, const double* sat_half, "
+               f"double* out);\n")
     head = "/* " + header_comment.replace("*/", "* /") + " */\n"
-    return {f"{prefix}.c": head + c_text + "".join(batch), f"{prefix}.h": head + h_text}
+    return {f"{prefix}.c": head + c_text + "".join(batch) + collision, f"{prefix}.h": head + h_text}
+
+
+def _collision_source(prefix: str, funcs: list[ca.Function]) -> str:
+    """The validity kernel (templates/collision.c) bound to this robot's joint_positions."""
+    f = next(g for g in funcs if g.name() == f"{prefix}_joint_positions")
+    n = f.size1_in(1)
+    text = (Path(__file__).parent / "templates" / "collision.c").read_text()
+    for token, value in {"@PREFIX@": prefix, "@N@": n, "@SZ_W@": max(f.sz_w(), 1), "@SZ_IW@": max(f.sz_iw(), 1),
+                         "@SZ_ARG@": max(f.sz_arg(), 3), "@SZ_RES@": max(f.sz_res(), 1)}.items():
+        text = text.replace(token, str(value))
+    return "\n" + text
 
 
 def manifest_text(key: dict, funcs: list[ca.Function], kinds: list[str], docs: dict[str, str]) -> str:

@@ -30,8 +30,8 @@ def _random_args(f, rng, count=None):
     args = []
     for name, size in f.inputs:
         a = rng.uniform(-1.0, 1.0, shape(size))
-        if name == "gains":   # G1, Gu, dt, direction
-            a = np.broadcast_to([1.0, 2.0, 0.3, 1.0], shape(4)).copy()
+        if name == "gains":   # G1, Gu, dt, direction, vmax, inertia scaling
+            a = np.broadcast_to([1.0, 2.0, 0.3, 1.0, 0.4, 1.0], shape(6)).copy()
         if size == 1 and count is None:
             a = a.reshape(())
         args.append(a)

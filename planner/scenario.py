@@ -43,11 +43,11 @@ class PlannerSettings:
     iterations: int = 10000       # main-loop iterations; each extends both trees
     seed: int = 1
     dt: float = 0.3               # s of dynamics per extension (RK4 substeps inside)
-    g1: float = 1.0               # pseudo-velocity gain (1/s), Eq. 22
-    gu: float = 2.0               # torque gain (N m s / rad), Eq. 24
-    torque_scaling: str = "none"  # "none" or "inertia": u = Gu H* (θ̇* − θ̇)
+    g1: float = 0.5               # pseudo-velocity gain (1/s), Eq. 22
+    gu: float = 1.5               # torque gain (1/s with inertia scaling, else N m s / rad), Eq. 24
+    torque_scaling: str = "inertia"   # "inertia": u = Gu H* (θ̇* − θ̇); "none": u = Gu (θ̇* − θ̇) (Eq. 24)
     connect_every: int = 5        # k: every k-th iteration a tree grows toward the other's closest node
-    batch: int = 8                # extensions per tree evaluated in one compiled call
+    batch: int = 16               # random-seed extensions per tree evaluated in one compiled call
     joint_rate_bound: float = 0.4     # rad/s, velocity bound of random samples
     sat_rate_bound: float = 0.05      # rad/s
     edge_resolution: float = 0.02     # rad: largest joint step between collision-checked states

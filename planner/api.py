@@ -1,0 +1,194 @@
+"""``planner.plan``: the whole method on one scenario, as the command line runs it.
+
+PEPs -> tree search -> connection -> smoothing -> time parametrisation -> verification on the
+full dynamics -> report.  Pure computation: writing files is :mod:`planner.output`'s job.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from modelgen.spec import SpecError
+
+from .birrt import TreeSearchResult, grow_birrt, grow_rrt
+from .collision import CollisionChecker
+from .connect import JointPath, connected_path, satellite_angles, tip_errors
+from .extend import EdgeValidator
+from .model import Model, load_model
+from .pep import generate_peps
+from .scenario import Scenario, apply_overrides, load_scenario
+from .smooth import cosine_resample, shortcut
+from .trajectory import Trajectory, time_parametrise
+from .validity import CompiledChecker
+from .verify import simulate_full
+
+__all__ = ["plan", "PlanResult", "InvalidStartError", "EXIT_PROPER", "EXIT_NOT_FOUND"]
+
+EXIT_PROPER, EXIT_NOT_FOUND = 0, 3
+
+
+class InvalidStartError(SpecError):
+    """The start configuration is in collision (or violates limits)."""
+
+
+@dataclass
+class PlanResult:
+    scenario: Scenario
+    report: dict
+    search: TreeSearchResult
+    peps: np.ndarray
+    raw_path: JointPath
+    smoothed_q: np.ndarray
+    trajectory: Trajectory
+    model: Model
+
+    @property
+    def success(self) -> bool:
+        return bool(self.report["success"])
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_PROPER if self.success else EXIT_NOT_FOUND
+
+
+def _within(errors: dict, goal) -> bool:
+    return (errors["tip_position_error_m"] <= goal.position_tolerance
+            and errors["tip_angle_error_rad"] <= goal.angle_tolerance)
+
+
+def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed: int | None = None,
+         planner: str | None = None, smooth: bool = True, progress: bool = False, model: Model | None = None,
+         verify: bool = True, settings: dict | None = None) -> PlanResult:
+    """Plan one scenario.  ``settings`` overrides planner settings by name (like ``--set``)."""
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    overrides = dict(settings or {})
+    for key, value in (("iterations", iterations), ("seed", seed), ("planner", planner)):
+        if value is not None:
+            overrides[key] = value
+    if overrides:
+        scenario = apply_overrides(scenario, [f"{k}={_toml_value(v)}" for k, v in overrides.items()], "plan()")
+    s = scenario.settings
+    model = model or load_model(scenario.robot.path)
+    reference = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin)
+    checker = CompiledChecker(model, reference)
+    start_q = np.asarray(scenario.start.joints)
+    com = model.system_com(scenario.start.sat_angle, start_q)
+    if not checker.valid_configurations(model, np.array([scenario.start.sat_angle]), start_q[None, :], com)[0]:
+        raise InvalidStartError(scenario.path, "start.joints_deg",
+                                "a collision-free start configuration (the arm touches an obstacle, "
+                                "the satellite or itself)")
+    t_start = time.perf_counter()
+    rng = np.random.default_rng(s.seed)
+    bar = _progress_bar(s.iterations, scenario.name, s.planner) if progress else None
+    callback = None if bar is None else (lambda k, d: (bar.update(k), bar.set_postfix(distance=f"{d:.4f}",
+                                                                                       refresh=False)))
+    try:
+        if s.planner == "rrt-pvm":
+            peps = np.zeros((0, model.node_size))
+            search = grow_rrt(model, scenario, checker, com, rng, progress=callback)
+        else:
+            peps = generate_peps(model, scenario, reference, com, s)
+            search = grow_birrt(model, scenario, checker, com, peps, rng, progress=callback,
+                                extension="torque" if s.planner == "birrt-torque" else "pvm")
+    finally:
+        if bar is not None:
+            bar.close()
+    t_search = time.perf_counter()
+
+    raw = connected_path(model, search)
+    raw_err = tip_errors(model, com, raw.sat_angle[-1], raw.q[-1], scenario.goal)
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
+    points = cosine_resample(raw.q, s.smooth_points)
+    moves = 0
+    if smooth and s.smooth_sweeps > 0:
+        points, moves = _smooth(model, scenario, validator, com, points)
+    t_smooth = time.perf_counter()
+    sat_pts = satellite_angles(model, scenario.start.sat_angle, points)
+    smooth_err = tip_errors(model, com, sat_pts[-1], points[-1], scenario.goal)
+
+    traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
+    final_err = tip_errors(model, com, traj.sat_angle[-1], traj.q[-1], scenario.goal)
+    collision_free = validator.valid_path(traj.configs)
+    points_xy = model.fn["joint_positions"].batch(traj.sat_angle, traj.q, com)
+    clearance = float(checker.clearance(traj.sat_angle, points_xy).min()) if scenario.obstacles else math.inf
+    t_done = time.perf_counter()
+    verification = simulate_full(model, com, traj) if verify else {"success": False, "message": "skipped"}
+    t_verify = time.perf_counter()
+
+    success = bool(collision_free and _within(final_err, scenario.goal))
+    report = {
+        "scenario": scenario.name,
+        "scenario_file": scenario.path,
+        "planner": s.planner,
+        "seed": s.seed,
+        "iterations": s.iterations,
+        "success": success,
+        "nodes": int(sum(len(t) for t in search.trees)),
+        "nodes_per_tree": [len(t) for t in search.trees],
+        "peps": int(len(peps)),
+        "tree_distance": float(search.distance),
+        "connection_offset_rad": raw.offset.tolist(),
+        "raw": raw_err,
+        "smoothed": smooth_err,
+        "final": final_err,
+        "refined": False,
+        "smoothing": {"enabled": bool(smooth), "accepted_moves": int(moves), "points": int(s.smooth_points)},
+        "collision_free": bool(collision_free),
+        "min_clearance_m": clearance,
+        "plan_time_s": t_smooth - t_start,
+        "search_time_s": t_search - t_start,
+        "us_per_iteration": (t_search - t_start) / max(1, s.iterations) * 1e6,
+        "postprocess_time_s": t_done - t_search,
+        "verify_time_s": t_verify - t_done,
+        "extension_attempts": search.stats["attempts"],
+        "extensions_rejected": search.stats["rejected"],
+        "verification": verification,
+        "tolerances": {"position_m": scenario.goal.position_tolerance, "angle_rad": scenario.goal.angle_tolerance},
+        "duration_s": scenario.duration,
+        "model_hash": model.model_hash,
+        "settings": {k: getattr(s, k) for k in s.__dataclass_fields__},
+    }
+    return PlanResult(scenario=scenario, report=report, search=search, peps=peps, raw_path=raw,
+                      smoothed_q=points, trajectory=traj, model=model)
+
+
+def _smooth(model, scenario, validator, com, points):
+    """Shortcutting that keeps collision-freedom and never pushes the final tip error past the
+    tolerances (smoothing moves the satellite, so it moves the final tip too)."""
+    goal, sat0 = scenario.goal, scenario.start.sat_angle
+    state = {"sat": satellite_angles(model, sat0, points)}
+    state["err"] = tip_errors(model, com, state["sat"][-1], points[-1], goal)
+    pos_limit = max(goal.position_tolerance, state["err"]["tip_position_error_m"])
+    ang_limit = max(goal.angle_tolerance, state["err"]["tip_angle_error_rad"])
+
+    def acceptable(candidate, i):
+        inc = model.fn["sat_angle_increment"].batch(candidate[i:-1], candidate[i + 1:])
+        sat = np.concatenate([state["sat"][:i + 1], state["sat"][i] + np.cumsum(inc)])
+        err = tip_errors(model, com, sat[-1], candidate[-1], goal)
+        if err["tip_position_error_m"] > pos_limit or err["tip_angle_error_rad"] > ang_limit:
+            return False
+        if not validator.valid_path(np.column_stack([sat[i:], candidate[i:]])):
+            return False
+        state["sat"] = sat
+        return True
+
+    s = scenario.settings
+    return shortcut(points, s.smooth_window, s.smooth_sweeps, acceptable)
+
+
+def _progress_bar(total: int, name: str, planner: str):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(v)

@@ -1,0 +1,127 @@
+"""The tree planners: BiRRT (PVM or torque permutation) and the single-tree RRT PVM baseline.
+
+One main-loop iteration extends each tree once (paper Algorithm 1).  Iterations are processed
+in blocks of `settings.batch`: the block's random seeds are drawn, their nearest nodes found
+with one KD-forest query, all extensions integrated in one compiled call and all edges
+collision-checked in one call.  Every k-th iteration's extension (toward the other tree's node
+of the closest pair) is done one at a time, so that each uses the pair as it is by then.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .extend import EdgeValidator, PVMExtender, TorquePermutationExtender
+from .model import Model
+from .scenario import Scenario
+from .space import StateSpace
+from .tree import Tree
+
+__all__ = ["TreeSearchResult", "grow_birrt", "grow_rrt"]
+
+
+@dataclass
+class TreeSearchResult:
+    trees: list[Tree]
+    pair: tuple[int, int]          # (node in tree 1, node in tree 2), or (best node, -1) for RRT
+    distance: float                # Eq. 21 between the pair; the Cartesian D (Eq. 35) for RRT
+    stats: dict = field(default_factory=dict)
+
+
+def _make_extender(kind: str, model: Model, scenario: Scenario, space: StateSpace, direction: int):
+    if kind == "torque":
+        return TorquePermutationExtender(model, scenario.settings, space, direction)
+    return PVMExtender(model, scenario.settings, direction)
+
+
+def _extend(tree: Tree, seeds: np.ndarray, extender, validator: EdgeValidator, stats: dict):
+    if len(seeds) == 0:
+        return np.zeros(0, dtype=np.int64)
+    _, near = tree.nearest(seeds)
+    states, torques = extender(tree.nodes[near], seeds)
+    ok = validator(tree.nodes[near], states)
+    stats["attempts"] += len(seeds)
+    stats["rejected"] += int((~ok).sum())
+    if not ok.any():
+        return np.zeros(0, dtype=np.int64)
+    return tree.add(states[ok, -1], near[ok], states[ok], torques[ok])
+
+
+def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
+               peps: np.ndarray, rng: np.random.Generator, *, extension: str = "pvm",
+               iterations: int | None = None, progress=None) -> TreeSearchResult:
+    s = scenario.settings
+    iterations = s.iterations if iterations is None else iterations
+    space = StateSpace.for_scenario(scenario)
+    start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
+    substeps = model.fn["propagate"].outputs[0][1]
+    trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
+    extenders = [_make_extender(extension, model, scenario, space, d) for d in (+1, -1)]
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
+    stats = {"attempts": 0, "rejected": 0}
+
+    d0, j0 = trees[1].nearest(start[None, :])
+    pair, best = [0, int(j0[0])], float(d0[0])
+
+    def update_pair(t, new):
+        nonlocal best
+        if len(new):
+            d, j = trees[1 - t].nearest(trees[t].nodes[new])
+            k = int(d.argmin())
+            if d[k] < best:
+                best = float(d[k])
+                pair[t], pair[1 - t] = int(new[k]), int(j[k])
+
+    for block in range(0, iterations, s.batch):
+        it = np.arange(block, min(block + s.batch, iterations))
+        connect = (it + 1) % s.connect_every == 0
+        for t in (0, 1):
+            # Random seeds of the block in one batch; then the block's connection steps one at a
+            # time, each toward the other tree's node of the closest pair as it is by then.
+            update_pair(t, _extend(trees[t], space.sample(rng, int((~connect).sum())), extenders[t],
+                                   validator, stats))
+            for _ in range(int(connect.sum())):
+                seed = trees[1 - t].nodes[pair[1 - t]][None, :]
+                update_pair(t, _extend(trees[t], seed, extenders[t], validator, stats))
+        if progress is not None:
+            progress(len(it), best)
+    stats["nodes"] = [len(trees[0]), len(trees[1])]
+    return TreeSearchResult(trees=trees, pair=(pair[0], pair[1]), distance=best, stats=stats)
+
+
+def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
+             rng: np.random.Generator, *, iterations: int | None = None, progress=None,
+             xi: tuple[float, float] = (1.0, 1.0)) -> TreeSearchResult:
+    """RRT PVM: one tree from the start; the delivered node minimises the Cartesian
+    D = ξ1 ‖Δd_tip‖ + ξ2 |Δθ_tip| (paper Eq. 35).  The final satellite angle is not constrained."""
+    s = scenario.settings
+    iterations = s.iterations if iterations is None else iterations
+    space = StateSpace.for_scenario(scenario)
+    start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
+    substeps = model.fn["propagate"].outputs[0][1]
+    tree = Tree(space, start, iterations, substeps, +1)
+    extender = PVMExtender(model, s, +1)
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
+    stats = {"attempts": 0, "rejected": 0}
+    goal_xy, goal_angle = np.asarray(scenario.goal.tip_position), scenario.goal.tip_angle
+
+    def cartesian_distance(nodes):
+        tip = model.fn["tip_pose"].batch(nodes[:, 0], nodes[:, 1:model.n + 1], com)
+        dang = np.angle(np.exp(1j * (tip[:, 2] - goal_angle)))
+        return xi[0] * np.linalg.norm(tip[:, :2] - goal_xy, axis=1) + xi[1] * np.abs(dang)
+
+    best_i, best = 0, float(cartesian_distance(start[None, :])[0])
+    for block in range(0, iterations, s.batch):
+        it = np.arange(block, min(block + s.batch, iterations))
+        new = _extend(tree, space.sample(rng, len(it)), extender, validator, stats)
+        if len(new):
+            d = cartesian_distance(tree.nodes[new])
+            k = int(d.argmin())
+            if d[k] < best:
+                best_i, best = int(new[k]), float(d[k])
+        if progress is not None:
+            progress(len(it), best)
+    stats["nodes"] = [len(tree)]
+    return TreeSearchResult(trees=[tree], pair=(best_i, -1), distance=best, stats=stats)

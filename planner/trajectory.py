@@ -1,0 +1,68 @@
+"""Time parametrisation: the smoothed joint points at uniform time over the scenario duration,
+a C2 cubic spline through them with zero end velocities, and every derived quantity sampled at
+the output rate (satellite angle by Simpson integration of Θ̇ = J_s θ̇, satellite position from
+the CoM reconstruction, tip pose, inverse-dynamics torques)."""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .model import Model
+
+__all__ = ["Trajectory", "time_parametrise", "write_csv"]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    t: np.ndarray
+    sat_angle: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    sat_rate: np.ndarray
+    sat_position: np.ndarray   # (T, 2)
+    tip: np.ndarray            # (T, 3) x, y, angle
+    torque: np.ndarray         # (T, n) from inverse dynamics
+    spline: CubicSpline        # q(t), for the verification's continuous torque
+
+    @property
+    def configs(self) -> np.ndarray:
+        return np.column_stack([self.sat_angle, self.q])
+
+
+def time_parametrise(model: Model, com, sat0: float, points: np.ndarray, duration: float,
+                     rate: float) -> Trajectory:
+    knots = np.linspace(0.0, duration, len(points))
+    spline = CubicSpline(knots, points, bc_type="clamped")
+    count = int(np.ceil(duration * rate)) + 1
+    t = np.linspace(0.0, duration, count)
+    q, dq, ddq = spline(t), spline(t, 1), spline(t, 2)
+    rate_fn = model.fn["sat_rate"]
+    f = rate_fn.batch(q, dq)
+    tm = 0.5 * (t[:-1] + t[1:])
+    f_mid = rate_fn.batch(spline(tm), spline(tm, 1))
+    h = np.diff(t)
+    sat = float(sat0) + np.concatenate([[0.0], np.cumsum(h / 6 * (f[:-1] + 4 * f_mid + f[1:]))])
+    com = np.asarray(com, dtype=float)
+    return Trajectory(t=t, sat_angle=sat, q=q, dq=dq, ddq=ddq, sat_rate=f,
+                      sat_position=model.fn["sat_position"].batch(sat, q, com),
+                      tip=model.fn["tip_pose"].batch(sat, q, com),
+                      torque=model.fn["inverse_dynamics"].batch(q, dq, ddq), spline=spline)
+
+
+def write_csv(traj: Trajectory, path: Path) -> None:
+    """DESIGN.md section 4: t, sat_angle, q1..qn, sat_x, sat_y, tip_x, tip_y, tip_angle, then rates and torques."""
+    n = traj.q.shape[1]
+    header = (["t", "sat_angle"] + [f"q{i + 1}" for i in range(n)] + ["sat_x", "sat_y", "tip_x", "tip_y", "tip_angle"]
+              + ["sat_rate"] + [f"dq{i + 1}" for i in range(n)] + [f"u{i + 1}" for i in range(n)])
+    data = np.column_stack([traj.t, traj.sat_angle, traj.q, traj.sat_position, traj.tip, traj.sat_rate, traj.dq,
+                            traj.torque])
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in data:
+            w.writerow([f"{v:.10g}" for v in row])
