@@ -19,7 +19,7 @@ from .collision import CollisionChecker
 from .connect import JointPath, connected_path, satellite_angles, tip_errors
 from .extend import EdgeValidator
 from .model import Model, load_model
-from .pep import generate_peps
+from .pep import find_peps
 from .scenario import Scenario, apply_overrides, load_scenario
 from .smooth import cosine_resample, shortcut
 from .trajectory import Trajectory, time_parametrise
@@ -29,6 +29,7 @@ from .verify import simulate_full
 __all__ = ["plan", "PlanResult", "InvalidStartError", "EXIT_PROPER", "EXIT_NOT_FOUND"]
 
 EXIT_PROPER, EXIT_NOT_FOUND = 0, 3
+SMOOTHING_EXTRA_MARGIN = 0.003   # m, see plan()
 
 
 class InvalidStartError(SpecError):
@@ -89,10 +90,11 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
                                                                                        refresh=False)))
     try:
         if s.planner == "rrt-pvm":
-            peps = np.zeros((0, model.node_size))
+            peps, pep_summary = np.zeros((0, model.node_size)), None
             search = grow_rrt(model, scenario, checker, com, rng, progress=callback)
         else:
-            peps = generate_peps(model, scenario, reference, com, s)
+            pep_result = find_peps(model, scenario, reference, com, s)
+            peps, pep_summary = pep_result.nodes, pep_result.summary.as_dict()
             search = grow_birrt(model, scenario, checker, com, peps, rng, progress=callback,
                                 extension="torque" if s.planner == "birrt-torque" else "pvm")
     finally:
@@ -103,17 +105,27 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     raw = connected_path(model, search)
     raw_err = tip_errors(model, com, raw.sat_angle[-1], raw.q[-1], scenario.goal)
     validator = EdgeValidator(model, checker, com, s.edge_resolution)
-    points = cosine_resample(raw.q, s.smooth_points)
-    moves = 0
+    resampled = cosine_resample(raw.q, s.smooth_points)
+    points, moves = resampled, 0
     if smooth and s.smooth_sweeps > 0:
-        points, moves = _smooth(model, scenario, validator, com, points)
+        # Shortcut against obstacles inflated a little more than the margin: the timing spline
+        # passes within millimetres of the straight segments that the shortcutting checks.
+        strict = CompiledChecker(model, CollisionChecker(scenario.robot, scenario.obstacles,
+                                                         scenario.margin + SMOOTHING_EXTRA_MARGIN))
+        points, moves = _smooth(model, scenario, EdgeValidator(model, strict, com, s.edge_resolution), com,
+                                resampled)
     t_smooth = time.perf_counter()
     sat_pts = satellite_angles(model, scenario.start.sat_angle, points)
     smooth_err = tip_errors(model, com, sat_pts[-1], points[-1], scenario.goal)
 
     traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
-    final_err = tip_errors(model, com, traj.sat_angle[-1], traj.q[-1], scenario.goal)
     collision_free = validator.valid_path(traj.configs)
+    if not collision_free and moves:
+        # Deliver the unshortcut path rather than a colliding one.
+        points, moves = resampled, 0
+        traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
+        collision_free = validator.valid_path(traj.configs)
+    final_err = tip_errors(model, com, traj.sat_angle[-1], traj.q[-1], scenario.goal)
     points_xy = model.fn["joint_positions"].batch(traj.sat_angle, traj.q, com)
     clearance = float(checker.clearance(traj.sat_angle, points_xy).min()) if scenario.obstacles else math.inf
     t_done = time.perf_counter()
@@ -131,6 +143,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "nodes": int(sum(len(t) for t in search.trees)),
         "nodes_per_tree": [len(t) for t in search.trees],
         "peps": int(len(peps)),
+        "pep_summary": pep_summary,
         "tree_distance": float(search.distance),
         "connection_offset_rad": raw.offset.tolist(),
         "raw": raw_err,
@@ -163,14 +176,23 @@ def _smooth(model, scenario, validator, com, points):
     goal, sat0 = scenario.goal, scenario.start.sat_angle
     state = {"sat": satellite_angles(model, sat0, points)}
     state["err"] = tip_errors(model, com, state["sat"][-1], points[-1], goal)
-    pos_limit = max(goal.position_tolerance, state["err"]["tip_position_error_m"])
-    ang_limit = max(goal.angle_tolerance, state["err"]["tip_angle_error_rad"])
+    # Smoothing may trade a little final accuracy for smoothness, but no more than a quarter of
+    # the tolerance beyond the unsmoothed error, and never past the tolerance itself.
+    err0 = state["err"]
+    pos_limit = max(err0["tip_position_error_m"],
+                    min(goal.position_tolerance, err0["tip_position_error_m"] + goal.position_tolerance / 4))
+    ang_limit = max(err0["tip_angle_error_rad"],
+                    min(goal.angle_tolerance, err0["tip_angle_error_rad"] + goal.angle_tolerance / 4))
+    lo, hi = goal.sat_angle_range
+    keep_range = lo <= state["sat"][-1] <= hi
 
     def acceptable(candidate, i):
         inc = model.fn["sat_angle_increment"].batch(candidate[i:-1], candidate[i + 1:])
         sat = np.concatenate([state["sat"][:i + 1], state["sat"][i] + np.cumsum(inc)])
         err = tip_errors(model, com, sat[-1], candidate[-1], goal)
         if err["tip_position_error_m"] > pos_limit or err["tip_angle_error_rad"] > ang_limit:
+            return False
+        if keep_range and not lo <= sat[-1] <= hi:
             return False
         if not validator.valid_path(np.column_stack([sat[i:], candidate[i:]])):
             return False

@@ -56,6 +56,9 @@ def _build_parser() -> argparse.ArgumentParser:
     d.add_argument("--seed", type=int, default=1)
     d.set_defaults(func=_cmd_demo)
 
+    from . import cli_plan
+    cli_plan.register(sub, REPO)
+
     return p
 
 
