@@ -31,6 +31,13 @@ def _cmd_bench_model(args) -> int:
     return EXIT_OK
 
 
+def _cmd_bench_plan(args) -> int:
+    from .bench_plan import run_plan_benchmark
+    run_plan_benchmark(args.scenario, iterations=args.iterations, seeds=args.seeds, first_seed=args.first_seed,
+                       planner=args.planner, workers=args.workers, smooth=not args.no_smooth)
+    return EXIT_OK
+
+
 def _cmd_demo(args) -> int:
     from .demo import run_demo
     return run_demo(REPO, seed=args.seed)
@@ -51,6 +58,16 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("--batch", type=int, default=1000, help="items per batched call")
     b.add_argument("--repeat", type=int, default=5, help="timing repetitions (best is reported)")
     b.set_defaults(func=_cmd_bench_model)
+
+    bp = sub.add_parser("bench-plan", help="one planner on one scenario over many seeds (figures, not a test)")
+    bp.add_argument("scenario")
+    bp.add_argument("--iterations", type=int, default=10000)
+    bp.add_argument("--seeds", type=int, default=20)
+    bp.add_argument("--first-seed", type=int, default=1)
+    bp.add_argument("--planner", choices=["birrt-pvm", "rrt-pvm", "birrt-torque"])
+    bp.add_argument("--workers", type=int, help="parallel processes (default: the number of cores)")
+    bp.add_argument("--no-smooth", action="store_true")
+    bp.set_defaults(func=_cmd_bench_plan)
 
     d = sub.add_parser("demo", help="plan Scenario A and print a summary (what `make demo` runs)")
     d.add_argument("--seed", type=int, default=1)

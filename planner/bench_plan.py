@@ -1,0 +1,72 @@
+"""``spacerrt bench-plan``: one planner on one scenario over many seeds, in parallel workers.
+
+Prints per-seed results and a summary: proper trajectories, mean raw (connected, unsmoothed)
+and final tip errors, search time per iteration and its ratio to the compiled propagation
+kernel's batched cost for two extensions (measured in the same run).
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+__all__ = ["run_plan_benchmark"]
+
+
+def _one(args):
+    scenario, iterations, seed, planner, smooth = args
+    from .api import plan
+    r = plan(scenario, iterations=iterations, seed=seed, planner=planner, smooth=smooth).report
+    return {k: r[k] for k in ("seed", "success", "nodes", "tree_distance", "raw", "final", "search_time_s",
+                              "us_per_iteration", "collision_free")}
+
+
+def _kernel_floor_us(scenario_path) -> float:
+    from .model import load_model
+    from .scenario import load_scenario
+    sc = load_scenario(scenario_path)
+    model = load_model(sc.robot.path)
+    f = model.fn["extend_pvm"]
+    count = 4096
+    nodes = np.tile(np.r_[0.0, sc.start.joints, np.zeros(model.n + 1)], (count, 1))
+    seeds = nodes[:, :model.n + 1] + np.random.default_rng(0).uniform(-1, 1, (count, model.n + 1))
+    gains = np.array([sc.settings.g1, sc.settings.gu, sc.settings.dt, 1.0, sc.settings.joint_rate_bound, 1.0])
+    best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(5))
+    return 2 * best / count * 1e6
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int = 1, planner=None,
+                       workers: int | None = None, smooth: bool = True, out=print) -> dict:
+    from tqdm import tqdm
+    workers = workers or os.cpu_count() or 1
+    jobs = [(str(scenario), iterations, s, planner, smooth) for s in range(first_seed, first_seed + seeds)]
+    rows = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for row in tqdm(pool.map(_one, jobs), total=len(jobs), desc="bench-plan", disable=None, leave=False):
+            rows.append(row)
+            out(f"seed {row['seed']:3d}: {'proper' if row['success'] else 'NOT proper'}; raw "
+                f"{row['raw']['tip_position_error_m'] * 1000:7.2f} mm {row['raw']['tip_angle_error_rad']:.4f} rad; "
+                f"final {row['final']['tip_position_error_m'] * 1000:7.2f} mm "
+                f"{row['final']['tip_angle_error_rad']:.4f} rad; nodes {row['nodes']}; "
+                f"search {row['search_time_s']:.2f} s")
+    floor = _kernel_floor_us(scenario)
+    raw_p = np.array([r["raw"]["tip_position_error_m"] for r in rows])
+    raw_a = np.array([r["raw"]["tip_angle_error_rad"] for r in rows])
+    us = np.array([r["us_per_iteration"] for r in rows])
+    summary = {"runs": len(rows), "proper": int(sum(r["success"] for r in rows)),
+               "raw_position_mean_m": float(raw_p.mean()), "raw_angle_mean_rad": float(raw_a.mean()),
+               "us_per_iteration_mean": float(us.mean()), "kernel_floor_us": floor,
+               "ratio_to_floor": float(us.mean() / floor)}
+    out(f"{scenario}: {summary['proper']}/{summary['runs']} proper at {iterations} iterations; mean raw error "
+        f"{summary['raw_position_mean_m']:.4f} m {summary['raw_angle_mean_rad']:.4f} rad; "
+        f"{summary['us_per_iteration_mean']:.1f} us/iteration ({workers} workers in parallel), kernel floor "
+        f"{floor:.2f} us/iteration, ratio {summary['ratio_to_floor']:.1f}")
+    return summary
