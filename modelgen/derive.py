@@ -28,9 +28,6 @@ from .spec import Robot
 __all__ = ["SymbolicModel", "derive_symbolic", "build_functions",
            "FUNCTION_DOCS"]
 
-RK4_SUBSTEPS = 4   # states returned per propagation (also the RK4 substeps)
-GAUSS_POINTS = 5    # Gauss-Legendre points of the satellite-angle line integral
-
 
 @dataclass(frozen=True)
 class SymbolicModel:

@@ -176,13 +176,13 @@ def _smooth(model, scenario, validator, com, points):
     goal, sat0 = scenario.goal, scenario.start.sat_angle
     state = {"sat": satellite_angles(model, sat0, points)}
     state["err"] = tip_errors(model, com, state["sat"][-1], points[-1], goal)
-    # Smoothing may trade a little final accuracy for smoothness, but no more than a quarter of
+    # Smoothing may trade a little final accuracy for smoothness, but no more than a tenth of
     # the tolerance beyond the unsmoothed error, and never past the tolerance itself.
     err0 = state["err"]
     pos_limit = max(err0["tip_position_error_m"],
-                    min(goal.position_tolerance, err0["tip_position_error_m"] + goal.position_tolerance / 4))
+                    min(goal.position_tolerance, err0["tip_position_error_m"] + goal.position_tolerance / 10))
     ang_limit = max(err0["tip_angle_error_rad"],
-                    min(goal.angle_tolerance, err0["tip_angle_error_rad"] + goal.angle_tolerance / 4))
+                    min(goal.angle_tolerance, err0["tip_angle_error_rad"] + goal.angle_tolerance / 10))
     lo, hi = goal.sat_angle_range
     keep_range = lo <= state["sat"][-1] <= hi
 

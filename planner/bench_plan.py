@@ -16,9 +16,11 @@ __all__ = ["run_plan_benchmark"]
 
 
 def _one(args):
-    scenario, iterations, seed, planner, smooth = args
+    scenario, iterations, seed, planner, smooth, overrides = args
     from .api import plan
-    r = plan(scenario, iterations=iterations, seed=seed, planner=planner, smooth=smooth).report
+    from .scenario import apply_overrides, load_scenario
+    sc = apply_overrides(load_scenario(scenario), overrides) if overrides else load_scenario(scenario)
+    r = plan(sc, iterations=iterations, seed=seed, planner=planner, smooth=smooth).report
     return {k: r[k] for k in ("seed", "success", "nodes", "tree_distance", "raw", "final", "search_time_s",
                               "us_per_iteration", "collision_free")}
 
@@ -44,10 +46,10 @@ def _timed(fn) -> float:
 
 
 def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int = 1, planner=None,
-                       workers: int | None = None, smooth: bool = True, out=print) -> dict:
+                       workers: int | None = None, smooth: bool = True, overrides=(), out=print) -> dict:
     from tqdm import tqdm
     workers = workers or os.cpu_count() or 1
-    jobs = [(str(scenario), iterations, s, planner, smooth) for s in range(first_seed, first_seed + seeds)]
+    jobs = [(str(scenario), iterations, s, planner, smooth, list(overrides)) for s in range(first_seed, first_seed + seeds)]
     rows = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for row in tqdm(pool.map(_one, jobs), total=len(jobs), desc="bench-plan", disable=None, leave=False):

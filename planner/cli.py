@@ -34,7 +34,7 @@ def _cmd_bench_model(args) -> int:
 def _cmd_bench_plan(args) -> int:
     from .bench_plan import run_plan_benchmark
     run_plan_benchmark(args.scenario, iterations=args.iterations, seeds=args.seeds, first_seed=args.first_seed,
-                       planner=args.planner, workers=args.workers, smooth=not args.no_smooth)
+                       planner=args.planner, workers=args.workers, smooth=not args.no_smooth, overrides=args.set)
     return EXIT_OK
 
 
@@ -67,6 +67,7 @@ def _build_parser() -> argparse.ArgumentParser:
     bp.add_argument("--planner", choices=["birrt-pvm", "rrt-pvm", "birrt-torque"])
     bp.add_argument("--workers", type=int, help="parallel processes (default: the number of cores)")
     bp.add_argument("--no-smooth", action="store_true")
+    bp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a planner setting")
     bp.set_defaults(func=_cmd_bench_plan)
 
     d = sub.add_parser("demo", help="plan Scenario A and print a summary (what `make demo` runs)")

@@ -1,0 +1,48 @@
+"""Shared fixtures: the standard test robots (tests/models.py), built once per session.
+
+Generating and compiling a model takes a few seconds, so the four test robots are built
+together on first use into one session temporary folder.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+from models import write_robot   # tests/ is on sys.path (pytest's default rootdir-based import)
+
+from modelgen.spec import load_robot
+
+LINK_COUNTS = (1, 2, 3, 4)
+
+
+@pytest.fixture(scope="session")
+def robot_files(tmp_path_factory):
+    """{n: path of the n-link test robot file}."""
+    folder = tmp_path_factory.mktemp("robots")
+    return {n: write_robot(folder, n) for n in LINK_COUNTS}
+
+
+@pytest.fixture(scope="session")
+def robots(robot_files):
+    """{n: Robot}."""
+    return {n: load_robot(p) for n, p in robot_files.items()}
+
+
+@pytest.fixture(scope="session")
+def models(robots, robot_files, tmp_path_factory):
+    """{n: planner.model.Model} of the test robots, generated and compiled into a session
+    temporary folder.  Generation (SymPy, CasADi) runs in this thread, one model after the
+    other; only the C compilations (subprocesses) run two at a time."""
+    from modelgen.build import compile_library, generate
+    from planner.model import load_model
+
+    root = tmp_path_factory.mktemp("generated")
+    for n in LINK_COUNTS:
+        generate(robots[n], root)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # Largest first: the 4-link model is the slowest to compile.
+        list(pool.map(lambda n: compile_library(robots[n], root), reversed(LINK_COUNTS)))
+    messages = []
+    built = {n: load_model(robot_files[n], root, log=messages.append) for n in LINK_COUNTS}
+    assert not messages, f"the freshly built test models were rebuilt on loading: {messages}"
+    return built

@@ -1,0 +1,118 @@
+"""Rung 6 of the test ladder: the committed generated/ tree is what the generator makes now.
+
+The repository's robot is regenerated into a temporary folder (modelgen.build.generate +
+compile_library); the committed C source is compiled there too (never the build/ folder of
+the working tree, which other processes may rebuild).  Both libraries are loaded side by side
+and every function of the manifest is evaluated at the same random inputs: the numbers must
+agree to 1e-12 (relative).  The manifests (cache key, function list, signatures) must be
+identical.  The C text itself is not compared: CSE naming may change without changing a number.
+
+If this fails after an intended change, regenerate: ``spacerrt modelgen`` on the robot file.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modelgen.build import REPO_GENERATED, cache_key, compile_library, generate, library_path, model_dir
+from modelgen.spec import load_robot
+from planner.model import CompiledFunction
+
+ROBOT_FILE = Path(__file__).resolve().parents[1] / "params" / "robots" / "cbk_pan_planar_3dof.toml"
+BATCH = 25
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def golden(tmp_path_factory):
+    robot = load_robot(ROBOT_FILE)
+    committed = model_dir(robot, REPO_GENERATED)
+    if not (committed / "manifest.json").exists():
+        pytest.fail(f"{committed} has no manifest.json: the generated model is not committed")
+    tmp = tmp_path_factory.mktemp("golden")
+    fresh_root, committed_root = tmp / "fresh", tmp / "committed"
+    copy = model_dir(robot, committed_root)
+    copy.mkdir(parents=True)
+    for name in (f"{robot.c_name}.c", f"{robot.c_name}.h", "manifest.json"):
+        shutil.copy2(committed / name, copy / name)
+    generate(robot, fresh_root)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(lambda root: compile_library(robot, root), (fresh_root, committed_root)))
+    return robot, fresh_root, committed_root
+
+
+def _manifest(robot, root):
+    return json.loads((model_dir(robot, root) / "manifest.json").read_text())
+
+
+def _functions(robot, root):
+    lib = ctypes.CDLL(str(library_path(robot, root)))
+    manifest = _manifest(robot, root)
+    return lib, {kind: CompiledFunction(lib, meta["c_name"], meta, meta["doc"])
+                 for kind, meta in manifest["functions"].items()}
+
+
+def test_cache_keys_agree(golden):
+    robot, fresh_root, committed_root = golden
+    fresh, committed = _manifest(robot, fresh_root), _manifest(robot, committed_root)
+    key = cache_key(robot)
+    stale = {k: (committed.get(k), v) for k, v in key.items() if committed.get(k) != v}
+    assert not stale, f"generated/{robot.name} is stale (committed, current): {stale}; regenerate it"
+    assert {k: fresh[k] for k in key} == key
+
+
+def test_function_lists_and_signatures_agree(golden):
+    robot, fresh_root, committed_root = golden
+    fresh, committed = _manifest(robot, fresh_root), _manifest(robot, committed_root)
+    assert list(committed["functions"]) == list(fresh["functions"])
+    for kind, meta in fresh["functions"].items():
+        assert committed["functions"][kind] == meta, f"manifest entry of {kind} differs"
+    assert committed == fresh                      # nothing else in the manifest differs either
+
+
+def test_committed_source_names_its_robot_file(golden):
+    """The header (not the code) of the committed C names the robot file's hash and says do not edit."""
+    robot, _, committed_root = golden
+    head = (model_dir(robot, committed_root) / f"{robot.c_name}.c").read_text().split("\n", 1)[0]
+    assert robot.sha256 in head and "do not edit" in head.lower()
+
+
+def _inputs(rng, fn):
+    args = []
+    for name, size in fn.inputs:
+        a = rng.uniform(-1.0, 1.0, (BATCH, size))
+        if name == "gains":          # G1, Gu, dt, direction, [vmax, inertia scaling]
+            a[:, 0], a[:, 1], a[:, 2] = rng.uniform(0.5, 2, BATCH), rng.uniform(0.5, 20, BATCH), 0.3
+            a[:, 3] = np.where(rng.random(BATCH) < 0.5, -1.0, 1.0)
+            if size >= 6:
+                a[:, 4], a[:, 5] = rng.uniform(0.2, 2.0, BATCH), rng.integers(0, 2, BATCH)
+        args.append(a)
+    return args
+
+
+def test_every_function_agrees_numerically(golden):
+    robot, fresh_root, committed_root = golden
+    lib_fresh, fresh = _functions(robot, fresh_root)
+    lib_committed, committed = _functions(robot, committed_root)
+    assert lib_fresh._handle != lib_committed._handle
+    rng = np.random.default_rng(500)
+    worst = {}
+    for kind, fn in fresh.items():
+        args = _inputs(rng, fn)
+        a, b = fn.batch(*args), committed[kind].batch(*args)
+        a, b = (a, b) if isinstance(a, tuple) else ((a,), (b,))
+        err = 0.0
+        for x, y in zip(a, b):
+            assert np.all(np.isfinite(x)) and np.all(np.isfinite(y)), kind
+            err = max(err, float(np.max(np.abs(x - y) / np.maximum(1.0, np.abs(y)))))
+        worst[kind] = err
+    print("[agreement] golden: max relative difference per function:",
+          ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
+    bad = {k: v for k, v in worst.items() if v > RTOL}
+    assert not bad, f"regenerated model differs from generated/{robot.name}: {bad}"
