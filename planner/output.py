@@ -31,6 +31,7 @@ def write_results(result, out_dir: Path, *, plots: bool = True, animate: bool = 
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
+    tmp.chmod(0o755)    # mkdtemp makes it private; results are meant to be shared
     try:
         (tmp / "report.json").write_text(json.dumps(_jsonable(result.report), indent=2) + "\n")
         write_csv(result.trajectory, tmp / "trajectory.csv")
