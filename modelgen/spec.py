@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SpecError", "Satellite", "Link", "Robot", "load_robot", "TableReader", "file_sha256"]
+__all__ = ["SpecError", "Satellite", "Link", "Robot", "load_robot", "TableReader", "file_sha256",
+           "read_toml", "is_finite_number", "shown"]
 
 
 class SpecError(ValueError):
@@ -21,6 +22,25 @@ class SpecError(ValueError):
     def __init__(self, path: Path | str, key: str, expected: str):
         self.path, self.key, self.expected = str(path), key, expected
         super().__init__(f"{path}: key '{key}': {expected}")
+
+
+def is_finite_number(v: Any) -> bool:
+    """An int or float (not a bool) that is finite as a float; TOML integers may be arbitrarily large."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:       # an integer too large for a float
+        return False
+
+
+def shown(v: Any, limit: int = 60) -> str:
+    """repr(v) for an error message, shortened (a TOML integer may have thousands of digits)."""
+    try:
+        text = repr(v)
+    except ValueError:          # int too large for repr (sys.set_int_max_str_digits)
+        return "<an integer too large to print>"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def file_sha256(path: Path | str) -> str:
@@ -35,7 +55,7 @@ def read_toml(path: Path | str) -> dict[str, Any]:
         raise SpecError(path, "<file>", f"a readable TOML file ({exc.strerror})") from None
     try:
         return tomllib.loads(text.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+    except ValueError as exc:   # TOMLDecodeError, UnicodeDecodeError, an integer of > 4300 digits
         raise SpecError(path, "<file>", f"valid TOML ({exc})") from None
 
 
@@ -71,23 +91,23 @@ class TableReader:
         v = self.raw(name, what, default)
         if v is None:
             return v
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise SpecError(self.path, self.key(name), f"{what}, got {v!r}")
+        if not is_finite_number(v):
+            raise SpecError(self.path, self.key(name), f"{what}, got {shown(v)}")
         if (positive and v <= 0) or (nonnegative and v < 0):
-            raise SpecError(self.path, self.key(name), f"{what}, got {v!r}")
+            raise SpecError(self.path, self.key(name), f"{what}, got {shown(v)}")
         return float(v)
 
     def integer(self, name: str, *, minimum: int | None = None, default: Any = ...) -> int:
         what = "an integer" + (f" >= {minimum}" if minimum is not None else "")
         v = self.raw(name, what, default)
         if isinstance(v, bool) or not isinstance(v, int) or (minimum is not None and v < minimum):
-            raise SpecError(self.path, self.key(name), f"{what}, got {v!r}")
+            raise SpecError(self.path, self.key(name), f"{what}, got {shown(v)}")
         return v
 
     def string(self, name: str, default: Any = ...) -> str:
         v = self.raw(name, "a string", default)
         if not isinstance(v, str) or not v:
-            raise SpecError(self.path, self.key(name), f"a non-empty string, got {v!r}")
+            raise SpecError(self.path, self.key(name), f"a non-empty string, got {shown(v)}")
         return v
 
     def vector(self, name: str, length: int | None = None, *, positive=False, default: Any = ...) -> tuple:
@@ -97,9 +117,9 @@ class TableReader:
         if v is None:
             return v
         ok = isinstance(v, list) and (len(v) == length if length else len(v) > 0) and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+            is_finite_number(x) for x in v)
         if not ok or (positive and any(x <= 0 for x in v)):
-            raise SpecError(self.path, self.key(name), f"{what}, got {v!r}")
+            raise SpecError(self.path, self.key(name), f"{what}, got {shown(v)}")
         return tuple(float(x) for x in v)
 
     def interval(self, name: str, default: Any = ...) -> tuple[float, float]:
@@ -168,8 +188,11 @@ def load_robot(path: Path | str) -> Robot:
     path = Path(path)
     root = TableReader(path, read_toml(path), "")
     name = root.string("name")
-    if not all(c.isalnum() or c in "-_" for c in name):
-        raise SpecError(path, "name", f"letters, digits, '-' and '_' only, got {name!r}")
+    # The name becomes a folder under generated/ and, via c_name, the prefix of C identifiers.
+    if not (name[0].isascii() and name[0].isalpha()) or not all(
+            c.isascii() and (c.isalnum() or c in "-_") for c in name):
+        raise SpecError(path, "name", f"ASCII letters, digits, '-' and '_' only, starting with a letter, "
+                                      f"got {shown(name)}")
     s = root.sub("satellite")
     sat = Satellite(mass=s.number("mass", positive=True), inertia=s.number("inertia", positive=True),
                     size=s.vector("size", 2, positive=True), mount=s.vector("mount", 2))

@@ -4,6 +4,9 @@ Every generated function ``<robot>_<kind>`` has a companion ``<robot>_<kind>_bat
 over n items in C, so a batch of any size costs one ctypes call.  Inputs whose size equals
 one item's are shared by all items (stride 0).  Outputs come back with CasADi's shapes:
 a batch of N gives arrays of shape (N, rows, cols), vectors (N, rows), scalars (N,).
+A single call (every argument one item) goes through buffers preallocated per function and
+calls ``<name>_batch`` with n = 1, so its overhead stays near the C call's own cost;
+it returns copies (single scalars as ``numpy.float64``), never views of those buffers.
 """
 from __future__ import annotations
 
@@ -19,42 +22,88 @@ from modelgen.spec import Robot, load_robot
 __all__ = ["CompiledFunction", "Model", "load_model"]
 
 _c_int = ctypes.c_longlong
+_F64 = np.dtype(np.float64)
+_SCALARS = frozenset((float, int, np.float64))   # taken as is by a size-1 input
 
 
 class CompiledFunction:
-    """One generated function; call it with single arguments or with batches."""
+    """One generated function; call it with single arguments or with batches.
+
+    A single call (every argument one item) copies the arguments into buffers owned by this
+    object, whose addresses were fixed in the C pointer arrays at construction, and calls
+    ``<name>_batch`` with n = 1.  Results are fresh objects (scalars as ``numpy.float64``,
+    arrays copied), never views of those buffers, so the next call cannot overwrite them.
+    A call that finds the buffers in use (another thread, or an argument whose conversion
+    calls back into this function) takes the allocating batch path instead.
+    """
 
     def __init__(self, lib: ctypes.CDLL, c_name: str, sig: dict, doc: str = ""):
         self.name, self.__doc__ = c_name, doc
         self.inputs = [(name, r * c) for name, r, c in sig["inputs"]]
         self.outputs = [(name, r, c) for name, r, c in sig["outputs"]]
-        self._fn = getattr(lib, c_name + "_batch")
+        self._lib = lib                 # keeps the library loaded while its functions are in use
+        # Private function pointers: lib[...] is not cached (getattr(lib, ...) is), so no other
+        # binding of the same CDLL object can change their argtypes.
+        self._fn = lib[c_name + "_batch"]
         self._fn.argtypes = [_c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         self._fn.restype = ctypes.c_int
-        self._args = (ctypes.c_void_p * len(self.inputs))()
-        self._stride = (_c_int * len(self.inputs))()
-        self._res = (ctypes.c_void_p * len(self.outputs))()
-        self._args_addr = ctypes.addressof(self._args)
-        self._stride_addr = ctypes.addressof(self._stride)
-        self._res_addr = ctypes.addressof(self._res)
+        self._fn1 = lib[c_name + "_batch"]
+        self._fn1.argtypes = None       # called only with the ctypes objects built below
+        self._fn1.restype = ctypes.c_int
+
+        # Single-call buffers.  Per input: (buffer, shape of one item, size-1 flag).
+        self._n_in = len(self.inputs)
+        self._in1 = tuple((np.zeros(size), () if size == 1 else (size,), size == 1)
+                          for _, size in self.inputs)
+        # Per output: (array to copy the result from, scalar flag).  CasADi writes dense
+        # column-major data, so a matrix output is the transpose of a (cols, rows) buffer.
+        stores, out1 = [], []
+        for _, r, c in self.outputs:
+            store = np.zeros((c, r))
+            stores.append(store)
+            if c > 1:
+                out1.append((store.T, False))
+            elif r > 1:
+                out1.append((store[0], False))
+            else:
+                out1.append((store.reshape(1), True))
+        self._out1 = tuple(out1)
+        self._out1_only = out1[0] if len(out1) == 1 else None
+        self._stores = stores           # the buffers whose addresses _cargs1 holds
+        # The ctypes arguments of a single call, built once: n = 1, the input pointers, the
+        # strides (zeros; irrelevant for n = 1), the output pointers.
+        self._cargs1 = (_c_int(1),
+                        (ctypes.c_void_p * max(1, self._n_in))(*[b.ctypes.data for b, _, _ in self._in1]),
+                        (_c_int * max(1, self._n_in))(),
+                        (ctypes.c_void_p * max(1, len(stores)))(*[s.ctypes.data for s in stores]))
+        # Ownership of the single-call buffers: one token in a list.  list.pop and list.append
+        # are atomic (under the GIL, and locked per object in free-threaded builds), so at most
+        # one call holds the buffers; the others allocate.  Cheaper than a threading.Lock here.
+        token = [None]
+        self._take, self._give_back = token.pop, token.append
 
     def __repr__(self):
         ins = ", ".join(n for n, _ in self.inputs)
         return f"<CompiledFunction {self.name}({ins})>"
 
     def _prepare(self, args):
-        if len(args) != len(self.inputs):
-            raise TypeError(f"{self.name} takes {len(self.inputs)} arguments "
+        """Convert and check arguments: (arrays, strides, item count or None if all single)."""
+        if len(args) != self._n_in:
+            raise TypeError(f"{self.name} takes {self._n_in} arguments "
                             f"({', '.join(n for n, _ in self.inputs)}), got {len(args)}")
-        arrays, count = [], None
-        for i, (a, (name, size)) in enumerate(zip(args, self.inputs)):
-            a = np.asarray(a, dtype=np.float64)
+        arrays, strides, count = [], [], None
+        for a, (name, size) in zip(args, self.inputs):
+            try:
+                a = np.asarray(a, dtype=np.float64)   # not ascontiguousarray: it makes 0-d arrays 1-d
+            except (TypeError, ValueError):
+                raise TypeError(f"{self.name}: argument '{name}' must be {size} number(s) "
+                                f"per item, got {type(a).__name__}") from None
             if not a.flags.c_contiguous:
                 a = np.ascontiguousarray(a)
             if a.ndim == 0 or (a.ndim == 1 and size > 1):
                 if a.size != size:
                     raise ValueError(f"{self.name}: argument '{name}' needs {size} numbers, got shape {a.shape}")
-                self._stride[i] = 0
+                strides.append(0)
             else:
                 items = a.shape[0]
                 if a.size != items * size or items == 0:
@@ -63,21 +112,24 @@ class CompiledFunction:
                 if count is not None and items != count:
                     raise ValueError(f"{self.name}: argument '{name}' has {items} items, others {count}")
                 count = items
-                self._stride[i] = size
-            self._args[i] = a.__array_interface__["data"][0]
+                strides.append(size)
             arrays.append(a)
-        return arrays, count
+        return arrays, strides, count
 
     def batch(self, *args):
-        """Evaluate for a batch; returns one array (or a tuple for several outputs)."""
-        arrays, count = self._prepare(args)
+        """Evaluate for a batch; returns fresh arrays (a tuple for several outputs).
+
+        An argument holding one item's numbers is shared by every item (stride 0).
+        """
+        arrays, strides, count = self._prepare(args)
         count = 1 if count is None else count
-        outs = []
-        for j, (_, r, c) in enumerate(self.outputs):
-            buf = np.empty((count, c, r))
-            self._res[j] = buf.__array_interface__["data"][0]
-            outs.append(buf)
-        if self._fn(count, self._args_addr, self._stride_addr, self._res_addr):
+        n_in, n_out = max(1, len(arrays)), max(1, len(self.outputs))
+        # Pointer arrays per call (not per object): concurrent batches cannot mix arguments.
+        ptrs = (ctypes.c_void_p * n_in)(*[a.__array_interface__["data"][0] for a in arrays])
+        stride = (_c_int * n_in)(*strides)
+        outs = [np.empty((count, c, r)) for _, r, c in self.outputs]
+        res = (ctypes.c_void_p * n_out)(*[o.__array_interface__["data"][0] for o in outs])
+        if self._fn(count, ptrs, stride, res):
             raise RuntimeError(f"{self.name} failed")
         shaped = []
         for buf, (_, r, c) in zip(outs, self.outputs):
@@ -89,7 +141,41 @@ class CompiledFunction:
 
     def __call__(self, *args):
         """Single arguments give single results; any batched argument makes it a batch."""
-        arrays, count = self._prepare(args)
+        if len(args) != self._n_in:
+            return self._call_general(args)
+        try:
+            self._take()
+        except IndexError:      # buffers in use: another thread, or a call from an argument's __array__
+            return self._call_general(args)
+        try:
+            for a, (buf, shape, scalar) in zip(args, self._in1):
+                t = type(a)
+                if t is np.ndarray and a.shape == shape and a.dtype is _F64:
+                    buf[...] = a
+                elif scalar and t in _SCALARS:
+                    buf[0] = a
+                else:
+                    try:
+                        a = np.asarray(a, dtype=np.float64)
+                    except (TypeError, ValueError):
+                        break           # the general path raises the error
+                    if a.shape != shape:
+                        break           # batched, or the wrong size: the general path sorts it out
+                    buf[...] = a
+            else:
+                if self._fn1(*self._cargs1):
+                    raise RuntimeError(f"{self.name} failed")
+                only = self._out1_only
+                if only is not None:
+                    return only[0][0] if only[1] else only[0].copy()
+                return tuple(o[0] if s else o.copy() for o, s in self._out1)
+        finally:
+            self._give_back(None)
+        return self._call_general(args)
+
+    def _call_general(self, args):
+        """Any arguments: batches, wrong ones (for the error), or a call while the buffers are busy."""
+        arrays, _, count = self._prepare(args)
         out = self.batch(*arrays)
         if count is not None:
             return out
@@ -103,6 +189,7 @@ class Model:
     library: Path
     model_hash: str
     fn: dict
+    validity: "ValidityKernel"
 
     @property
     def n(self) -> int:
@@ -175,4 +262,30 @@ def load_model(robot_path: Path | str | Robot, generated_root: Path | None = Non
     lib = ctypes.CDLL(str(lib_path))
     fns = {kind: CompiledFunction(lib, meta["c_name"], meta, meta["doc"])
            for kind, meta in manifest["functions"].items()}
-    return Model(robot=robot, library=lib_path, model_hash=robot.sha256, fn=fns)
+    return Model(robot=robot, library=lib_path, model_hash=robot.sha256, fn=fns,
+                 validity=ValidityKernel(lib, robot))
+
+
+class ValidityKernel:
+    """The compiled validity check (modelgen/templates/collision.c): joint limits and collisions
+    for a batch of configurations in one call.  planner.collision.CollisionChecker is the
+    NumPy reference it is tested against; planner.validity wraps it for the planner."""
+
+    def __init__(self, lib: ctypes.CDLL, robot: Robot):
+        self.n = robot.n
+        self._fn = getattr(lib, f"{robot.c_name}_valid_configurations")
+        p = ctypes.c_void_p
+        self._fn.argtypes = [_c_int, p, p, p, p, _c_int, p, p]
+        self._fn.restype = ctypes.c_int
+
+    def __call__(self, configs: np.ndarray, com, limits: np.ndarray, obstacles: np.ndarray,
+                 sat_half: np.ndarray) -> np.ndarray:
+        """configs (N, 1+n) rows (Θ, θ); obstacles (K, 6) rows (cx, cy, cos, sin, hx, hy) inflated."""
+        cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, self.n + 1)
+        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (com, limits, obstacles, sat_half)]
+        out = np.empty(len(cfg))
+        addr = lambda a: a.__array_interface__["data"][0]
+        if self._fn(len(cfg), addr(cfg), addr(arrays[0]), addr(arrays[1]), addr(arrays[2]),
+                    len(arrays[2]) if arrays[2].size else 0, addr(arrays[3]), addr(out)):
+            raise RuntimeError("valid_configurations failed")
+        return out > 0.5

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from modelgen.spec import Robot, SpecError, TableReader, load_robot, read_toml
+from modelgen.spec import Robot, SpecError, TableReader, is_finite_number, load_robot, read_toml, shown
 
 __all__ = ["Obstacle", "Goal", "Start", "PlannerSettings", "Scenario", "load_scenario",
            "apply_overrides", "PLANNERS"]
@@ -81,6 +81,8 @@ def _settings_from_table(path, reader: TableReader, base: PlannerSettings) -> Pl
     for f in dataclasses.fields(PlannerSettings):
         if reader.has(f.name):
             changes[f.name] = _coerce_setting(path, reader.key(f.name), f, reader.raw(f.name, ""))
+        else:
+            reader.raw(f.name, "", default=None)    # absent but known: listed as allowed by done()
     reader.done()
     return _checked_settings(path, base.replace(**changes))
 
@@ -89,12 +91,12 @@ def _coerce_setting(path, key: str, f: dataclasses.Field, value):
     kind = type(getattr(PlannerSettings(), f.name))
     if kind is int and isinstance(value, int) and not isinstance(value, bool):
         return value
-    if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+    if kind is float and is_finite_number(value):
         return float(value)
     if kind is str and isinstance(value, str):
         return value
     raise SpecError(path, key, f"{'an integer' if kind is int else 'a number' if kind is float else 'a string'}, "
-                               f"got {value!r}")
+                               f"got {shown(value)}")
 
 
 def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
@@ -112,6 +114,8 @@ def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
         raise SpecError(path, "planner.smooth_points", f"at least 3, got {s.smooth_points}")
     if s.smooth_sweeps < 0:
         raise SpecError(path, "planner.smooth_sweeps", f"0 or more, got {s.smooth_sweeps}")
+    if s.seed < 0:              # numpy.random.default_rng takes non-negative seeds only
+        raise SpecError(path, "planner.seed", f"an integer >= 0, got {s.seed}")
     return s
 
 
@@ -123,7 +127,7 @@ def apply_overrides(scenario: Scenario, assignments: list[str], source: str = "-
         key, sep, value = item.partition("=")
         key = key.strip().removeprefix("planner.")
         if not sep or not key:
-            raise SpecError(source, item, "key=value")
+            raise SpecError(source, item, "an assignment key=value, e.g. iterations=20000")
         try:
             table[key] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
@@ -190,22 +194,28 @@ def load_scenario(path: Path | str) -> Scenario:
 
 
 def _check_reach(path, sc: Scenario) -> None:
-    """A necessary condition on the goal: the wrist (tip minus the last link) must lie within
-    the arm's reach of joint 1 for some satellite pose.  Joint 1 moves with the satellite, but
-    never farther from the system CoM than the mount plus the whole arm's CoM shift allow."""
+    """A necessary geometric condition on the goal; it never rejects a reachable goal.
+
+    The wrist (joint n) is the tip minus the last link along the tip angle.  For every pose:
+    |wrist − joint 1| <= l_1 + … + l_{n−1};  |joint 1 − r_s| = |mount|;  and, with the system
+    CoM r_sys fixed, |r_s − r_sys| = |Σ m_i (r_i − r_s)| / M <= Σ m_i d_i / M =: shift, where
+    d_i = |mount| + l_1 + … + l_{i−1} + |c_i| bounds |r_i − r_s| (|c_i| may exceed the rest of
+    the arm, so it is not replaced by l_i).  r_s(0) = 0, so |r_sys| <= shift as well.
+    """
     r = sc.robot
-    reach = sum(l.length for l in r.links[:-1])
     mount = math.hypot(*r.satellite.mount)
-    arm = sum(l.length for l in r.links) + mount
-    # |joint1 − r_sys| <= |mount| + |r_s − r_sys| <= |mount| + (m_links / M) * arm
-    joint1_max = mount + (r.total_mass - r.satellite.mass) / r.total_mass * arm
-    # The system CoM is the start pose's; bound it as the satellite CoM (at 0) plus the same shift.
-    com_shift = (r.total_mass - r.satellite.mass) / r.total_mass * arm
+    shift, to_joint = 0.0, mount
+    for link in r.links:
+        shift += link.mass * (to_joint + math.hypot(*link.com))
+        to_joint += link.length
+    shift /= r.total_mass
+    reach = sum(link.length for link in r.links[:-1])
+    bound = reach + mount + 2.0 * shift
     last = r.links[-1].length
     wx = sc.goal.tip_position[0] - last * math.cos(sc.goal.tip_angle)
     wy = sc.goal.tip_position[1] - last * math.sin(sc.goal.tip_angle)
-    if math.hypot(wx, wy) > joint1_max + reach + com_shift:
+    wrist = math.hypot(wx, wy)
+    if wrist > bound * (1.0 + 1e-12):
         raise SpecError(path, "goal.tip_position",
-                        f"a point the arm can reach: the wrist would be {math.hypot(wx, wy):.3f} m from the "
-                        f"satellite's start position, beyond the arm's reach "
-                        f"({joint1_max + reach + com_shift:.3f} m)")
+                        f"a point the arm can reach with goal.tip_angle_deg: the wrist would be {wrist:.3f} m "
+                        f"from the satellite's start position, beyond the arm's reach ({bound:.3f} m)")
