@@ -20,7 +20,7 @@ from .connect import JointPath, connected_path, satellite_angles, tip_errors
 from .extend import EdgeValidator
 from .model import Model, load_model
 from .pep import find_peps
-from .scenario import Scenario, apply_overrides, load_scenario
+from .scenario import Scenario, load_scenario, with_settings
 from .smooth import cosine_resample, shortcut
 from .trajectory import Trajectory, time_parametrise
 from .validity import CompiledChecker
@@ -72,7 +72,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         if value is not None:
             overrides[key] = value
     if overrides:
-        scenario = apply_overrides(scenario, [f"{k}={_toml_value(v)}" for k, v in overrides.items()], "plan()")
+        scenario = with_settings(scenario, overrides, "plan()")
     s = scenario.settings
     model = model or load_model(scenario.robot.path)
     reference = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin)
@@ -207,10 +207,3 @@ def _progress_bar(total: int, name: str, planner: str):
     from tqdm import tqdm
     return tqdm(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)
 
-
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return '"' + v.replace('"', '\\"') + '"'
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return repr(v)

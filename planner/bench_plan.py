@@ -19,13 +19,14 @@ def _one(args):
     scenario, iterations, seed, planner, smooth, overrides = args
     from .api import plan
     from .scenario import apply_overrides, load_scenario
-    sc = apply_overrides(load_scenario(scenario), overrides) if overrides else load_scenario(scenario)
+    sc = apply_overrides(load_scenario(scenario), overrides)
     r = plan(sc, iterations=iterations, seed=seed, planner=planner, smooth=smooth).report
     return {k: r[k] for k in ("seed", "success", "nodes", "tree_distance", "raw", "final", "search_time_s",
                               "us_per_iteration", "collision_free")}
 
 
 def _kernel_floor_us(scenario_path) -> float:
+    from .extend import PVMExtender
     from .model import load_model
     from .scenario import load_scenario
     sc = load_scenario(scenario_path)
@@ -34,7 +35,7 @@ def _kernel_floor_us(scenario_path) -> float:
     count = 4096
     nodes = np.tile(np.r_[0.0, sc.start.joints, np.zeros(model.n + 1)], (count, 1))
     seeds = nodes[:, :model.n + 1] + np.random.default_rng(0).uniform(-1, 1, (count, model.n + 1))
-    gains = np.array([sc.settings.g1, sc.settings.gu, sc.settings.dt, 1.0, sc.settings.joint_rate_bound, 1.0])
+    gains = PVMExtender(model, sc.settings, +1).gains
     best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(5))
     return 2 * best / count * 1e6
 

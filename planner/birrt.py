@@ -40,8 +40,9 @@ def _extend(tree: Tree, seeds: np.ndarray, extender, validator: EdgeValidator, s
     if len(seeds) == 0:
         return np.zeros(0, dtype=np.int64)
     _, near = tree.nearest(seeds)
-    states, torques = extender(tree.nodes[near], seeds)
-    ok = validator(tree.nodes[near], states)
+    start = tree.nodes[near]
+    states, torques = extender(start, seeds)
+    ok = validator(start, states)
     stats["attempts"] += len(seeds)
     stats["rejected"] += int((~ok).sum())
     if not ok.any():
@@ -49,17 +50,23 @@ def _extend(tree: Tree, seeds: np.ndarray, extender, validator: EdgeValidator, s
     return tree.add(states[ok, -1], near[ok], states[ok], torques[ok])
 
 
+def _setup(model: Model, scenario: Scenario, checker, com, iterations: int | None):
+    """What every tree planner starts from: iteration count, space, start node, substeps, validator."""
+    s = scenario.settings
+    iterations = s.iterations if iterations is None else iterations
+    start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
+    substeps = model.fn["propagate"].outputs[0][1]
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
+    return iterations, StateSpace.for_scenario(scenario), start, substeps, validator
+
+
 def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
                peps: np.ndarray, rng: np.random.Generator, *, extension: str = "pvm",
                iterations: int | None = None, progress=None) -> TreeSearchResult:
     s = scenario.settings
-    iterations = s.iterations if iterations is None else iterations
-    space = StateSpace.for_scenario(scenario)
-    start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
-    substeps = model.fn["propagate"].outputs[0][1]
+    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
     trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
     extenders = [_make_extender(extension, model, scenario, space, d) for d in (+1, -1)]
-    validator = EdgeValidator(model, checker, com, s.edge_resolution)
     stats = {"attempts": 0, "rejected": 0}
 
     d0, j0 = trees[1].nearest(start[None, :])
@@ -97,13 +104,9 @@ def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: n
     """RRT PVM: one tree from the start; the delivered node minimises the Cartesian
     D = ξ1 ‖Δd_tip‖ + ξ2 |Δθ_tip| (paper Eq. 35).  The final satellite angle is not constrained."""
     s = scenario.settings
-    iterations = s.iterations if iterations is None else iterations
-    space = StateSpace.for_scenario(scenario)
-    start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
-    substeps = model.fn["propagate"].outputs[0][1]
+    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
     tree = Tree(space, start, iterations, substeps, +1)
     extender = PVMExtender(model, s, +1)
-    validator = EdgeValidator(model, checker, com, s.edge_resolution)
     stats = {"attempts": 0, "rejected": 0}
     goal_xy, goal_angle = np.asarray(scenario.goal.tip_position), scenario.goal.tip_angle
 

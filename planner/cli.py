@@ -20,8 +20,9 @@ class UserError(Exception):
 
 def _cmd_modelgen(args) -> int:
     from modelgen.build import ensure_built, model_dir
-    robot, lib = ensure_built(args.robot, Path(args.out) if args.out else None, force=not args.if_stale)
-    print(f"{robot.name}: sources in {model_dir(robot, Path(args.out) if args.out else None)}, library {lib}")
+    root = Path(args.out) if args.out else None
+    robot, lib = ensure_built(args.robot, root, force=not args.if_stale)
+    print(f"{robot.name}: sources in {model_dir(robot, root)}, library {lib}")
     return EXIT_OK
 
 

@@ -268,6 +268,11 @@ class CollisionChecker:
         ok = self.within_limits(qb) & self.valid_points(sat, model.joint_positions(sat, qb, com))
         return ok[0] if single else ok
 
+    def valid_config_rows(self, model, configs, com):
+        """:meth:`valid_configurations` for rows (Θ, θ_1..θ_n) of shape (N, 1+n)."""
+        configs = np.asarray(configs, dtype=float)
+        return self.valid_configurations(model, configs[:, 0], configs[:, 1:], com)
+
     def valid_nodes(self, model, nodes, com):
         """:meth:`valid_configurations` for planner nodes [Θ, θ_1..θ_n, rates...] (N, 2+2n)."""
         nodes = np.asarray(nodes, dtype=float)

@@ -74,10 +74,9 @@ class EdgeValidator:
         cfg = self.configurations(start, states)
         b, k, _ = cfg.shape
         flat = cfg.reshape(b * k, -1)
-        ok = self.checker.valid_configurations(self.model, flat[:, 0], flat[:, 1:], self.com)
-        return ok.reshape(b, k).all(axis=1)
+        return self.checker.valid_config_rows(self.model, flat, self.com).reshape(b, k).all(axis=1)
 
     def valid_path(self, configs: np.ndarray) -> bool:
         """A whole joint path (K, 1+n) of consecutive configurations, its first point included."""
-        first = self.checker.valid_configurations(self.model, configs[:1, 0], configs[:1, 1:], self.com)[0]
+        first = self.checker.valid_config_rows(self.model, configs[:1], self.com)[0]
         return bool(first) and (len(configs) == 1 or bool(self(configs[:1], configs[None, 1:])[0]))

@@ -9,7 +9,7 @@ from pathlib import Path
 from modelgen.spec import Robot, SpecError, TableReader, is_finite_number, load_robot, read_toml, shown
 
 __all__ = ["Obstacle", "Goal", "Start", "PlannerSettings", "Scenario", "load_scenario",
-           "apply_overrides", "PLANNERS"]
+           "apply_overrides", "with_settings", "PLANNERS"]
 
 PLANNERS = ("birrt-pvm", "rrt-pvm", "birrt-torque")
 
@@ -132,7 +132,12 @@ def apply_overrides(scenario: Scenario, assignments: list[str], source: str = "-
             table[key] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             table[key] = value.strip()       # a bare word: a string setting such as planner=rrt-pvm
-    reader = TableReader(source, table, "planner")
+    return with_settings(scenario, table, source)
+
+
+def with_settings(scenario: Scenario, values: dict, source: str = "plan()") -> Scenario:
+    """Override planner settings by name, type-checked like a scenario's [planner] table."""
+    reader = TableReader(source, dict(values), "planner")
     return dataclasses.replace(scenario, settings=_settings_from_table(source, reader, scenario.settings))
 
 

@@ -19,12 +19,16 @@ class CompiledChecker:
                                           reference.obstacle_sin, reference.inflated_half]).reshape(-1, 6)
         self.sat_half = np.asarray(reference.satellite_half, dtype=float)
 
+    def valid_config_rows(self, model, configs, com):
+        """Configurations as rows (Θ, θ_1..θ_n), shape (N, 1+n): the planner's own layout."""
+        return self.kernel(configs, com, self.limits, self.obstacles, self.sat_half)
+
     def valid_configurations(self, model, sat_angle, q, com):
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         qb = np.atleast_2d(q)
         sat = np.broadcast_to(np.asarray(sat_angle, dtype=float).reshape(-1), (len(qb),))
-        ok = self.kernel(np.column_stack([sat, qb]), com, self.limits, self.obstacles, self.sat_half)
+        ok = self.valid_config_rows(model, np.column_stack([sat, qb]), com)
         return ok[0] if single else ok
 
     def valid_nodes(self, model, nodes, com):

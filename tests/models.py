@@ -80,7 +80,6 @@ def body_states(robot, Q, dQ=None):
     (n+1, 2) and ``rate`` (n+1,).
     """
     Q = np.asarray(Q, dtype=float)
-    n = robot.n
     rs, th, q = Q[:2], Q[2], Q[3:]
     phi = th + np.concatenate([[0.0], np.cumsum(q)])          # φ_0 .. φ_n
     mass = np.array([robot.satellite.mass] + [l.mass for l in robot.links])
