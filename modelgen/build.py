@@ -22,8 +22,12 @@ from pathlib import Path
 from .settings import CFLAGS, GAUSS_POINTS, GENERATOR_VERSION, RK4_SUBSTEPS
 from .spec import Robot, load_robot
 
+# The RK4 propagation and the PVM extension are large unrolled graphs that only the planner's C
+# calls; every other function is also written in CasADi's serialisation.
+NOT_SERIALIZED = ("propagate", "extend_pvm")
+
 __all__ = ["REPO_GENERATED", "cache_key", "model_dir", "generate", "compile_library", "ensure_built",
-           "BuildError", "library_path"]
+           "BuildError", "library_path", "serialized_path"]
 
 REPO_GENERATED = Path(__file__).resolve().parents[1] / "generated"
 COMPILER = "cc"
@@ -90,8 +94,25 @@ def generate(robot: Robot, root: Path | None = None) -> Path:
                f"'spacerrt modelgen {key['robot_file']}' to regenerate.")
     for name, text in emit_sources(robot.c_name, funcs, comment).items():
         _write_atomic(out / name, text)
+    _write_serialized(serialized_path(robot, root), [f for f, k in zip(funcs, kinds) if k not in NOT_SERIALIZED])
     _write_atomic(out / "manifest.json", manifest_text(key, funcs, kinds, FUNCTION_DOCS))
     return out
+
+
+def serialized_path(robot: Robot, root: Path | None = None) -> Path:
+    """CasADi's own serialisation of the expression functions (for NLPs that need derivatives:
+    the refinement step, the test-bed plant).  Binary, so not committed; regenerated if missing."""
+    return model_dir(robot, root) / f"{robot.c_name}.casadi"
+
+
+def _write_serialized(path: Path, funcs) -> None:
+    import casadi as ca
+
+    tmp = path.with_name(path.name + ".tmp")
+    writer = ca.FileSerializer(str(tmp))
+    writer.pack(funcs)
+    del writer                      # flushes and closes the file
+    os.replace(tmp, path)
 
 
 def compile_library(robot: Robot, root: Path | None = None) -> Path:
@@ -131,6 +152,8 @@ def _stale_reason(robot: Robot, root: Path | None) -> str | None:
             return f"{k} changed ({have.get(k)!r} -> {v!r})"
     if not (model_dir(robot, root) / f"{robot.c_name}.c").exists():
         return "the C source is missing"
+    if not serialized_path(robot, root).exists():
+        return "the serialized CasADi functions are missing"
     return None
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -190,6 +190,8 @@ class Model:
     model_hash: str
     fn: dict
     validity: "ValidityKernel"
+    generated_root: Path | None = None
+    _casadi: dict = field(default_factory=dict, repr=False)   # filled on first use
 
     @property
     def n(self) -> int:
@@ -245,6 +247,18 @@ class Model:
     def sat_angle_increment(self, q0, q1):
         return self.fn["sat_angle_increment"](q0, q1)
 
+    def casadi(self, kind: str):
+        """The symbolic ``casadi.Function`` behind ``fn[kind]`` (deserialised once), for
+        optimisation problems that need exact derivatives; propagate and extend_pvm excluded."""
+        if not self._casadi:
+            import casadi as ca
+            from modelgen.build import serialized_path
+
+            funcs = ca.FileDeserializer(str(serialized_path(self.robot, self.generated_root))).unpack()
+            prefix = self.robot.c_name + "_"
+            self._casadi.update({f.name()[len(prefix):]: f for f in funcs})
+        return self._casadi[kind]
+
     def system_com(self, sat_angle, q, sat_position=(0.0, 0.0)):
         """The (fixed) system CoM when the satellite CoM is at ``sat_position``."""
         return np.asarray(sat_position) - self.fn["sat_position"](sat_angle, q, np.zeros(2))
@@ -263,7 +277,7 @@ def load_model(robot_path: Path | str | Robot, generated_root: Path | None = Non
     fns = {kind: CompiledFunction(lib, meta["c_name"], meta, meta["doc"])
            for kind, meta in manifest["functions"].items()}
     return Model(robot=robot, library=lib_path, model_hash=robot.sha256, fn=fns,
-                 validity=ValidityKernel(lib, robot))
+                 validity=ValidityKernel(lib, robot), generated_root=generated_root)
 
 
 class ValidityKernel:

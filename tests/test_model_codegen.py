@@ -116,3 +116,19 @@ def test_full_mass_matrix_against_sympy(models, symbolic, n):
     want = _sympy_values(funcs, th, q, "mass_full")
     got = evaluate(model.fn["full_mass_matrix"], Q)
     report(f"codegen n={n}: full_mass_matrix", np.abs(got - want).max(), TOL)
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_serialized_casadi_functions_match_the_compiled_c(models, n):
+    """Model.casadi(kind), CasADi's own serialisation written by modelgen (used where exact
+    derivatives are needed), evaluates to what the compiled C gives."""
+    model = models[n]
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        th, q, dq = rng.uniform(-1, 1), rng.uniform(-2, 2, n), rng.uniform(-0.5, 0.5, n)
+        com = rng.uniform(-0.3, 0.3, 2)
+        for kind, args in (("tip_pose", (th, q, com)), ("sat_rate_map", (q,)), ("joint_positions", (th, q, com)),
+                           ("reduced_coriolis", (q, dq)), ("sat_angle_increment", (q, q + dq))):
+            symbolic = np.asarray(model.casadi(kind)(*args), dtype=float)
+            compiled = np.asarray(model.fn[kind](*args), dtype=float)
+            assert np.allclose(symbolic.reshape(compiled.shape), compiled, rtol=0, atol=TOL), kind
