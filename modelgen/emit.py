@@ -58,7 +58,7 @@ def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str) -> 
             nnz_out=", ".join(str(f.nnz_out(i)) for i in range(f.n_out()))))
         h_text += (f"\nint {f.name()}_batch(casadi_int n, const casadi_real** arg, "
                    f"const casadi_int* stride, casadi_real** res);\n")
-    collision = _collision_source(prefix, funcs)
+    collision = _collision_source(prefix, funcs) + _search_source(prefix, funcs)
     h_text += (f"\nint {prefix}_valid_configurations(casadi_int n, const double* cfg, const double* com, "
                f"const double* limits, const double* obstacles, casadi_int n_obst, const double* sat_half, "
                f"double* out);\n")
@@ -73,6 +73,20 @@ def _collision_source(prefix: str, funcs: list[ca.Function]) -> str:
     text = (Path(__file__).parent / "templates" / "collision.c").read_text()
     for token, value in {"@PREFIX@": prefix, "@N@": n, "@SZ_W@": max(f.sz_w(), 1), "@SZ_IW@": max(f.sz_iw(), 1),
                          "@SZ_ARG@": max(f.sz_arg(), 3), "@SZ_RES@": max(f.sz_res(), 1)}.items():
+        text = text.replace(token, str(value))
+    return "\n" + text
+
+
+def _search_source(prefix: str, funcs: list[ca.Function]) -> str:
+    """The BiRRT main loop (templates/search.c) bound to this robot's extension functions."""
+    used = [g for g in funcs if g.name() in (f"{prefix}_extend_pvm", f"{prefix}_propagate")]
+    states = next(g for g in used if g.name() == f"{prefix}_propagate").size1_out(0)
+    text = (Path(__file__).parent / "templates" / "search.c").read_text()
+    for token, value in {"@PREFIX@": prefix, "@N@": used[0].size1_in(0) // 2 - 1, "@SUBSTEPS@": states,
+                         "@SZ_W@": max(max(g.sz_w() for g in used), 1),
+                         "@SZ_IW@": max(max(g.sz_iw() for g in used), 1),
+                         "@SZ_ARG@": max(max(g.sz_arg() for g in used), 3),
+                         "@SZ_RES@": max(max(g.sz_res() for g in used), 2)}.items():
         text = text.replace(token, str(value))
     return "\n" + text
 

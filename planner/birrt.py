@@ -1,10 +1,10 @@
 """The tree planners: BiRRT (PVM or torque permutation) and the single-tree RRT PVM baseline.
 
-One main-loop iteration extends each tree once (paper Algorithm 1).  Iterations are processed
-in blocks of `settings.batch`: the block's random seeds are drawn, their nearest nodes found
-with one KD-forest query, all extensions integrated in one compiled call and all edges
-collision-checked in one call.  Every k-th iteration's extension (toward the other tree's node
-of the closest pair) is done one at a time, so that each uses the pair as it is by then.
+One main-loop iteration extends each tree once (paper Algorithm 1).  The BiRRT runs in the
+compiled search kernel (modelgen/templates/search.c), a block of `settings.batch` iterations per
+call, with the block's random seeds drawn here by NumPy.  The RRT baseline stays in Python:
+its block's seeds find their nearest nodes with one KD-forest query, are extended in one
+compiled call and collision-checked in one call.
 """
 from __future__ import annotations
 
@@ -60,42 +60,42 @@ def _setup(model: Model, scenario: Scenario, checker, com, iterations: int | Non
     return iterations, StateSpace.for_scenario(scenario), start, substeps, validator
 
 
+def sample_blocks(space: StateSpace, rng: np.random.Generator, iterations: int, block: int, connect_every: int):
+    """The main loop's iterations in blocks: (first, count, seeds of tree 1, seeds of tree 2), one
+    random seed per tree for each iteration that is not a connection iteration (every k-th)."""
+    for first in range(0, iterations, block):
+        it = np.arange(first, min(first + block, iterations))
+        m = int(((it + 1) % connect_every != 0).sum())
+        yield first, len(it), space.sample(rng, m), space.sample(rng, m)
+
+
+def start_birrt(model: Model, scenario: Scenario, checker, com, peps, iterations: int | None):
+    """Both trees, the extenders and the closest pair before the first iteration."""
+    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
+    trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
+    d0, j0 = trees[1].nearest(start[None, :])
+    return iterations, space, trees, validator, (0, int(j0[0])), float(d0[0])
+
+
 def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
                peps: np.ndarray, rng: np.random.Generator, *, extension: str = "pvm",
                iterations: int | None = None, progress=None) -> TreeSearchResult:
+    """BiRRT (paper Algorithm 1) in the compiled search kernel, one block of iterations per call;
+    planner.search_reference.grow_birrt_reference states the same loop in Python."""
+    from .search_kernel import SearchKernel
+
     s = scenario.settings
-    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
-    trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
-    extenders = [_make_extender(extension, model, scenario, space, d) for d in (+1, -1)]
-    stats = {"attempts": 0, "rejected": 0}
-
-    d0, j0 = trees[1].nearest(start[None, :])
-    pair, best = [0, int(j0[0])], float(d0[0])
-
-    def update_pair(t, new):
-        nonlocal best
-        if len(new):
-            d, j = trees[1 - t].nearest(trees[t].nodes[new])
-            k = int(d.argmin())
-            if d[k] < best:
-                best = float(d[k])
-                pair[t], pair[1 - t] = int(new[k]), int(j[k])
-
-    for block in range(0, iterations, s.batch):
-        it = np.arange(block, min(block + s.batch, iterations))
-        connect = (it + 1) % s.connect_every == 0
-        for t in (0, 1):
-            # Random seeds of the block in one batch; then the block's connection steps one at a
-            # time, each toward the other tree's node of the closest pair as it is by then.
-            update_pair(t, _extend(trees[t], space.sample(rng, int((~connect).sum())), extenders[t],
-                                   validator, stats))
-            for _ in range(int(connect.sum())):
-                seed = trees[1 - t].nodes[pair[1 - t]][None, :]
-                update_pair(t, _extend(trees[t], seed, extenders[t], validator, stats))
+    iterations, space, trees, _, pair, best = start_birrt(model, scenario, checker, com, peps, iterations)
+    combos = TorquePermutationExtender(model, s, space, +1).combos if extension == "torque" else None
+    kernel = SearchKernel(model, checker, com, trees, scale=space.scale, resolution=s.edge_resolution,
+                          connect_every=s.connect_every, dt=s.dt, pair=pair, best=best, combos=combos,
+                          gains=[PVMExtender(model, s, d).gains for d in (+1, -1)])
+    for first, count, seeds0, seeds1 in sample_blocks(space, rng, iterations, s.batch, s.connect_every):
+        kernel.run(first, count, seeds0, seeds1)
         if progress is not None:
-            progress(len(it), best)
-    stats["nodes"] = [len(trees[0]), len(trees[1])]
-    return TreeSearchResult(trees=trees, pair=(pair[0], pair[1]), distance=best, stats=stats)
+            progress(count, kernel.best)
+    stats = dict(kernel.stats, nodes=[len(trees[0]), len(trees[1])])
+    return TreeSearchResult(trees=trees, pair=kernel.pair, distance=kernel.best, stats=stats)
 
 
 def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,

@@ -191,6 +191,7 @@ class Model:
     fn: dict
     validity: "ValidityKernel"
     generated_root: Path | None = None
+    lib: ctypes.CDLL | None = field(default=None, repr=False)   # for kernels with their own binding
     _casadi: dict = field(default_factory=dict, repr=False)   # filled on first use
 
     @property
@@ -277,7 +278,7 @@ def load_model(robot_path: Path | str | Robot, generated_root: Path | None = Non
     fns = {kind: CompiledFunction(lib, meta["c_name"], meta, meta["doc"])
            for kind, meta in manifest["functions"].items()}
     return Model(robot=robot, library=lib_path, model_hash=robot.sha256, fn=fns,
-                 validity=ValidityKernel(lib, robot), generated_root=generated_root)
+                 validity=ValidityKernel(lib, robot), generated_root=generated_root, lib=lib)
 
 
 class ValidityKernel:

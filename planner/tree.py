@@ -1,5 +1,6 @@
 """A search tree with fixed-capacity arrays: nodes, parents, the edge states leading into each
-node (from its parent, in the tree's own time direction) and the torque that produced them."""
+node (from its parent, in the tree's own time direction) and the torque that produced them.
+The compiled search kernel writes into the same arrays; the KD-forest catches up on demand."""
 from __future__ import annotations
 
 import numpy as np
@@ -35,11 +36,12 @@ class Tree:
         sl = slice(self.count, self.count + k)
         self.nodes[sl], self.parent[sl], self.edges[sl], self.torques[sl] = nodes, parents, edges, torques
         self.count += k
-        self.nn.add(self.space.scaled(nodes))
         return np.arange(sl.start, sl.stop)
 
     def nearest(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest node (Eq. 21) to each row of x (unscaled nodes)."""
+        if len(self.nn) < self.count:      # nodes added since (here or by the search kernel)
+            self.nn.add(self.space.scaled(self.nodes[len(self.nn):self.count]))
         return self.nn.query(self.space.scaled(x))
 
     def branch(self, i: int) -> list[int]:

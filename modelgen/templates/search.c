@@ -1,0 +1,348 @@
+/* The BiRRT main loop (paper Algorithm 1) over a block of iterations, in one call.
+
+   Each iteration extends tree 0 (forward in time) and then tree 1 (backward in time, DESIGN.md
+   step 5) once.  Every connect_every-th iteration a tree's seed is the other tree's node of the
+   closest cross-tree pair; otherwise the next of the random samples drawn by the caller (NumPy,
+   so a run is reproducible from its seed).  Nearest neighbours (Eq. 21, scaled coordinates) come
+   from an incremental k-d tree per search tree; each accepted node is queried against the other
+   tree to keep the closest pair up to date.  The extension is the PVM (@PREFIX@_extend_pvm) or
+   the torque permutation (all combinations through @PREFIX@_propagate, the one closest to the
+   seed kept); an edge is accepted if its states, and linear interpolations between consecutive
+   ones no coarser than `resolution`, are valid (@PREFIX@_valid_configurations).
+   planner/search_reference.py is the Python statement of the same loop that this is tested
+   against, node for node. */
+#include <string.h>
+
+#define SR_NJ @N@                   /* joints */
+#define SR_C (SR_NJ + 1)            /* configuration (Θ, θ) */
+#define SR_D (2 * SR_C)             /* node (Θ, θ, dΘ, dθ) */
+#define SR_S @SUBSTEPS@             /* states per edge */
+#define SR_MAXSUB 32                /* most interpolations between consecutive edge states */
+
+int @PREFIX@_extend_pvm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int @PREFIX@_propagate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int @PREFIX@_valid_configurations(casadi_int n, const double* cfg, const double* com, const double* limits,
+                                  const double* obstacles, casadi_int n_obst, const double* sat_half,
+                                  double* out);
+
+/* An inner node or a leaf of the k-d tree over the rows [lo, hi) of the tree-ordered points. */
+struct sr_kd_node {
+  long long lo, hi;
+  long long left, right;            /* children; -1 for a leaf */
+  long long axis;
+  double split;                     /* rows [lo, middle) lie at or below it on `axis`, the rest at or above */
+  double box_lo[SR_D], box_hi[SR_D];    /* the bounding box of its rows */
+};
+
+typedef struct {                    /* mirrored by planner/search_kernel.py */
+  long long count, capacity;
+  double* nodes;                    /* capacity x D */
+  long long* parent;                /* capacity */
+  double* edges;                    /* capacity x S x D: the states leading into each node */
+  double* torques;                  /* capacity x NJ */
+  double* scaled;                   /* capacity x D: nodes scaled by sqrt(zeta), the metric Euclidean */
+  double* points;                   /* capacity x D: the indexed nodes' scaled rows in tree order */
+  long long* perm;                  /* capacity: node index of each tree-ordered row */
+  struct sr_kd_node* kd;            /* kd_capacity entries */
+  long long kd_capacity;             /* at least capacity / 4 + 16 (leaves hold 8 to 16 rows) */
+  long long scaled_count;           /* nodes [0, scaled_count) have their scaled rows */
+  long long indexed;                /* nodes [0, indexed) are in the k-d tree, the rest are searched
+                                       one by one until the next rebuild */
+  long long root;
+  long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
+  double gains[6];                  /* extend_pvm gains, this tree's time direction included */
+  double dt;                        /* signed step of the torque permutation */
+} @PREFIX@_search_tree;
+
+typedef struct {
+  double scale[SR_D];
+  double resolution;
+  double com[2];
+  const double* limits;             /* 2 NJ */
+  const double* obstacles;          /* n_obst x 6, inflated */
+  long long n_obst;
+  double sat_half[2];
+  long long connect_every;
+  long long extension;              /* 0: PVM, 1: torque permutation */
+  const double* combos;             /* n_combos x NJ torques of the permutation */
+  long long n_combos;
+} @PREFIX@_search_params;
+
+typedef struct {
+  long long pair[2];                /* closest cross-tree pair: node of tree 0, node of tree 1 */
+  double best;                      /* its Eq. 21 distance */
+  long long attempts, rejected;
+  long long repeats;                /* connection steps skipped as exact repeats */
+} @PREFIX@_search_state;
+
+/* ---- k-d tree: static, bucketed, rebuilt as the tree grows ----
+   Leaves hold up to SR_LEAF contiguous rows, so a leaf is one sequential scan; every node keeps
+   the bounding box of its rows, the pruning test.  Nodes added
+   since the last rebuild are scanned one by one; the tree is rebuilt when they exceed an
+   eighth of the indexed ones, which keeps both that scan and the rebuilds' total cost small. */
+#define SR_LEAF 16
+
+/* The bounding box of the rows idx[0..n) (written to lo, hi) and its widest axis. */
+static int sr_bounds(const @PREFIX@_search_tree* t, const long long* idx, long long n, double* lo, double* hi) {
+  double best = -1.0;
+  long long i;
+  int k, axis = 0;
+  for (k = 0; k < SR_D; ++k) { lo[k] = INFINITY; hi[k] = -INFINITY; }
+  for (i = 0; i < n; ++i)
+    for (k = 0; k < SR_D; ++k) {
+      double v = t->scaled[idx[i] * SR_D + k];
+      lo[k] = fmin(lo[k], v); hi[k] = fmax(hi[k], v);
+    }
+  for (k = 0; k < SR_D; ++k) if (hi[k] - lo[k] > best) { best = hi[k] - lo[k]; axis = k; }
+  return axis;
+}
+
+/* Reorder idx so that idx[m] holds the m-th smallest coordinate on `axis`, smaller or equal ones
+   before it and larger or equal ones after it (quickselect). */
+static void sr_select(const @PREFIX@_search_tree* t, long long* idx, long long n, long long m, int axis) {
+  long long lo = 0, hi = n - 1;
+  while (lo < hi) {
+    double pivot = t->scaled[idx[(lo + hi) / 2] * SR_D + axis];
+    long long i = lo, j = hi;
+    while (i <= j) {
+      while (t->scaled[idx[i] * SR_D + axis] < pivot) ++i;
+      while (t->scaled[idx[j] * SR_D + axis] > pivot) --j;
+      if (i <= j) { long long tmp = idx[i]; idx[i] = idx[j]; idx[j] = tmp; ++i; --j; }
+    }
+    if (m <= j) hi = j; else if (m >= i) lo = i; else return;
+  }
+}
+
+static long long sr_kd_build(@PREFIX@_search_tree* t, long long lo, long long hi, long long* used) {
+  long long id = (*used)++, m = (lo + hi) / 2;
+  struct sr_kd_node* n = t->kd + id;
+  n->lo = lo; n->hi = hi; n->left = n->right = -1; n->split = 0.0;
+  n->axis = sr_bounds(t, t->perm + lo, hi - lo, n->box_lo, n->box_hi);
+  if (hi - lo <= SR_LEAF) return id;
+  sr_select(t, t->perm + lo, hi - lo, m - lo, (int)n->axis);
+  n->split = t->scaled[t->perm[m] * SR_D + n->axis];
+  n->left = sr_kd_build(t, lo, m, used);
+  n->right = sr_kd_build(t, m, hi, used);
+  return id;
+}
+
+static void sr_kd_rebuild(@PREFIX@_search_tree* t) {
+  long long i, used = 0;
+  for (i = 0; i < t->count; ++i) t->perm[i] = i;
+  t->root = sr_kd_build(t, 0, t->count, &used);
+  for (i = 0; i < t->count; ++i) memcpy(t->points + i * SR_D, t->scaled + t->perm[i] * SR_D, sizeof(double) * SR_D);
+  t->indexed = t->count;
+}
+
+static void sr_consider(long long node, double d2, long long* best, double* best_d2) {
+  if (d2 < *best_d2 || (d2 == *best_d2 && node < *best)) { *best_d2 = d2; *best = node; }
+}
+
+static double sr_dist2(const double* a, const double* b) {
+  double d2 = 0.0;
+  int k;
+  for (k = 0; k < SR_D; ++k) d2 += (a[k] - b[k]) * (a[k] - b[k]);
+  return d2;
+}
+
+/* Squared distance from x to the box, 0 inside: no row of the node can be closer. */
+static double sr_box_dist2(const struct sr_kd_node* n, const double* x) {
+  double d2 = 0.0;
+  int k;
+  for (k = 0; k < SR_D; ++k) {
+    double e = fmax(fmax(n->box_lo[k] - x[k], x[k] - n->box_hi[k]), 0.0);
+    d2 += e * e;
+  }
+  return d2;
+}
+
+/* Depth first, the side of x's half first; a node is skipped if its bounding box is farther
+   than the best so far (ties are searched: the lower node index wins them). */
+static void sr_kd_search(const @PREFIX@_search_tree* t, long long id, const double* x, long long* best,
+                         double* best_d2) {
+  const struct sr_kd_node* n = t->kd + id;
+  long long i;
+  if (sr_box_dist2(n, x) > *best_d2) return;
+  if (n->left < 0) {
+    for (i = n->lo; i < n->hi; ++i) {
+      const double* p = t->points + i * SR_D;
+      double d2 = 0.0;
+      int k;
+      for (k = 0; k < SR_C; ++k) d2 += (p[k] - x[k]) * (p[k] - x[k]);
+      if (d2 > *best_d2) continue;  /* the configuration part alone is too far */
+      for (; k < SR_D; ++k) d2 += (p[k] - x[k]) * (p[k] - x[k]);
+      sr_consider(t->perm[i], d2, best, best_d2);
+    }
+    return;
+  }
+  if (x[n->axis] < n->split) {
+    sr_kd_search(t, n->left, x, best, best_d2);
+    sr_kd_search(t, n->right, x, best, best_d2);
+  } else {
+    sr_kd_search(t, n->right, x, best, best_d2);
+    sr_kd_search(t, n->left, x, best, best_d2);
+  }
+}
+
+/* Nearest node to x (unscaled) closer than `bound`; returns its index (-1 if there is none),
+   the distance in *dist.  A finite bound prunes most of the tree. */
+static long long sr_nearest(const @PREFIX@_search_tree* t, const double* scale, const double* x, double bound,
+                            double* dist) {
+  double xs[SR_D], d2 = bound * bound;
+  long long best = -1;
+  int k;
+  long long i;
+  for (k = 0; k < SR_D; ++k) xs[k] = x[k] * scale[k];
+  if (t->root >= 0) sr_kd_search(t, t->root, xs, &best, &d2);
+  for (i = t->indexed; i < t->count; ++i) sr_consider(i, sr_dist2(t->scaled + i * SR_D, xs), &best, &d2);
+  *dist = sqrt(d2);
+  return best;
+}
+
+/* Scale the nodes added since the last call; rebuild the k-d tree if enough have piled up. */
+static void sr_index_new_nodes(@PREFIX@_search_tree* t, const double* scale) {
+  long long i;
+  int k;
+  for (i = t->scaled_count; i < t->count; ++i)
+    for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
+  t->scaled_count = t->count;
+  if (t->count - t->indexed > (t->indexed / 8 > 64 ? t->indexed / 8 : 64)) sr_kd_rebuild(t);
+}
+
+/* ---- extension and edge validity ---- */
+
+/* CasADi writes the S x D matrix column-major; edges are stored row-major (state after state). */
+static void sr_store_states(const double* colmajor, double* rows) {
+  int s, k;
+  for (s = 0; s < SR_S; ++s)
+    for (k = 0; k < SR_D; ++k) rows[s * SR_D + k] = colmajor[k * SR_S + s];
+}
+
+static int sr_extend(const @PREFIX@_search_params* P, const @PREFIX@_search_tree* t, const double* near,
+                     const double* seed, double* states, double* torque) {
+  casadi_real w[@SZ_W@], out[SR_S * SR_D];
+  casadi_int iw[@SZ_IW@];
+  const casadi_real* arg[@SZ_ARG@];
+  casadi_real* res[@SZ_RES@];
+  int i;
+  for (i = 0; i < @SZ_ARG@; ++i) arg[i] = 0;
+  for (i = 0; i < @SZ_RES@; ++i) res[i] = 0;
+  if (P->extension == 0) {
+    arg[0] = near; arg[1] = seed; arg[2] = t->gains;
+    res[0] = out; res[1] = torque;
+    if (@PREFIX@_extend_pvm(arg, res, iw, w, 0)) return 1;
+    sr_store_states(out, states);
+  } else {
+    double best = INFINITY;
+    long long c, k;
+    for (c = 0; c < P->n_combos; ++c) {
+      double d2 = 0.0;
+      arg[0] = near; arg[1] = P->combos + c * SR_NJ; arg[2] = &t->dt;
+      res[0] = out;
+      if (@PREFIX@_propagate(arg, res, iw, w, 0)) return 1;
+      for (k = 0; k < SR_D; ++k) {      /* the last state, row S - 1 of the column-major matrix */
+        double diff = (out[k * SR_S + SR_S - 1] - seed[k]) * P->scale[k];
+        d2 += diff * diff;
+      }
+      if (d2 < best) {
+        best = d2;
+        sr_store_states(out, states);
+        for (k = 0; k < SR_NJ; ++k) torque[k] = P->combos[c * SR_NJ + k];
+      }
+    }
+  }
+  return 0;
+}
+
+static int sr_valid_edge(const @PREFIX@_search_params* P, const double* start, const double* states) {
+  double cfg[(SR_S + 1) * SR_C], dense[SR_C], ok;
+  double largest = 0.0;
+  int s, k, m, j;
+  for (k = 0; k < SR_C; ++k) cfg[k] = start[k];
+  for (s = 0; s < SR_S; ++s)
+    for (k = 0; k < SR_C; ++k) {
+      cfg[(s + 1) * SR_C + k] = states[s * SR_D + k];
+      largest = fmax(largest, fabs(cfg[(s + 1) * SR_C + k] - cfg[s * SR_C + k]));
+    }
+  m = (int)ceil(largest / P->resolution);
+  m = m < 1 ? 1 : (m > SR_MAXSUB ? SR_MAXSUB : m);
+  /* The new node first: it is where most rejected edges fail. */
+  if (@PREFIX@_valid_configurations(1, cfg + SR_S * SR_C, P->com, P->limits, P->obstacles, P->n_obst,
+                                    P->sat_half, &ok) || ok < 0.5) return 0;
+  for (s = 0; s < SR_S; ++s)
+    for (j = 1; j <= m; ++j) {
+      if (s == SR_S - 1 && j == m) continue;   /* the new node, checked above */
+      for (k = 0; k < SR_C; ++k)
+        dense[k] = cfg[s * SR_C + k] + ((double)j / m) * (cfg[(s + 1) * SR_C + k] - cfg[s * SR_C + k]);
+      if (@PREFIX@_valid_configurations(1, dense, P->com, P->limits, P->obstacles, P->n_obst,
+                                        P->sat_half, &ok) || ok < 0.5) return 0;
+    }
+  return 1;
+}
+
+/* Extend tree `t` toward `seed`; on success add the node and update the closest pair. */
+/* Extend tree t toward seed; target >= 0 marks a connection step toward that node of the other
+   tree.  A connection step from the same node toward the same target as this tree's previous
+   one would repeat it exactly (the extension is deterministic), so it is skipped. */
+static int sr_grow(const @PREFIX@_search_params* P, @PREFIX@_search_tree* trees[2], int t, const double* seed,
+                   long long target, @PREFIX@_search_state* st) {
+  @PREFIX@_search_tree* tree = trees[t];
+  const @PREFIX@_search_tree* other = trees[1 - t];
+  double states[SR_S * SR_D], torque[SR_NJ], dist;
+  long long near, i, j;
+  near = sr_nearest(tree, P->scale, seed, INFINITY, &dist);
+  if (target >= 0) {
+    if (near == tree->last_near && target == tree->last_target) { st->repeats++; return 0; }
+    tree->last_near = near;
+    tree->last_target = target;
+  }
+  st->attempts++;
+  if (sr_extend(P, tree, tree->nodes + near * SR_D, seed, states, torque)) return 1;
+  if (!sr_valid_edge(P, tree->nodes + near * SR_D, states)) { st->rejected++; return 0; }
+  if (tree->count >= tree->capacity) return 2;
+  i = tree->count++;
+  memcpy(tree->nodes + i * SR_D, states + (SR_S - 1) * SR_D, sizeof(double) * SR_D);
+  memcpy(tree->edges + i * SR_S * SR_D, states, sizeof(double) * SR_S * SR_D);
+  memcpy(tree->torques + i * SR_NJ, torque, sizeof(double) * SR_NJ);
+  tree->parent[i] = near;
+  sr_index_new_nodes(tree, P->scale);
+  /* Only a node closer than the best pair matters: the query is bounded by it. */
+  j = sr_nearest(other, P->scale, tree->nodes + i * SR_D, st->best, &dist);
+  if (j >= 0 && dist < st->best) {
+    st->best = dist;
+    st->pair[t] = i;
+    st->pair[1 - t] = j;
+  }
+  return 0;
+}
+
+/* Iterations [first, first + count) of the main loop.  samples[t] holds one random seed (D
+   numbers) per iteration that is not a connection iteration, in order.  Returns 0, or 1 if a
+   generated function failed, 2 if a tree's capacity was exceeded. */
+CASADI_SYMBOL_EXPORT int @PREFIX@_grow_birrt(const @PREFIX@_search_params* P, @PREFIX@_search_tree* t0,
+                                             @PREFIX@_search_tree* t1, @PREFIX@_search_state* st,
+                                             long long first, long long count, const double* samples0,
+                                             const double* samples1) {
+  @PREFIX@_search_tree* trees[2];
+  const double* samples[2];
+  long long it;
+  int t, rc;
+  double seed[SR_D];
+  trees[0] = t0; trees[1] = t1;
+  samples[0] = samples0; samples[1] = samples1;
+  sr_index_new_nodes(t0, P->scale);     /* the roots, on the first call */
+  sr_index_new_nodes(t1, P->scale);
+  for (it = first; it < first + count; ++it) {
+    int connect = (it + 1) % P->connect_every == 0;
+    for (t = 0; t < 2; ++t) {
+      if (connect) {
+        memcpy(seed, trees[1 - t]->nodes + st->pair[1 - t] * SR_D, sizeof(double) * SR_D);
+      } else {
+        memcpy(seed, samples[t], sizeof(double) * SR_D);
+        samples[t] += SR_D;
+      }
+      if ((rc = sr_grow(P, trees, t, seed, connect ? st->pair[1 - t] : -1, st))) return rc;
+    }
+  }
+  return 0;
+}

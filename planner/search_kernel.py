@@ -1,0 +1,118 @@
+"""Binding of the compiled BiRRT main loop (modelgen/templates/search.c).
+
+The trees' arrays stay NumPy arrays owned by :class:`planner.tree.Tree`; the kernel writes
+into them and returns the new node counts.  Its k-d tree lives in arrays kept here, one per
+search tree, for the duration of a search.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .model import Model
+from .tree import Tree
+from .validity import CompiledChecker
+
+__all__ = ["SearchKernel"]
+
+_ll, _dbl = ctypes.c_longlong, ctypes.c_double
+_p = ctypes.c_void_p
+
+
+def _addr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+def _structs(dim: int):
+    class CTree(ctypes.Structure):
+        _fields_ = [("count", _ll), ("capacity", _ll), ("nodes", _p), ("parent", _p), ("edges", _p),
+                    ("torques", _p), ("scaled", _p), ("points", _p), ("perm", _p),
+                    ("kd", _p), ("kd_capacity", _ll), ("scaled_count", _ll), ("indexed", _ll), ("root", _ll),
+                    ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl)]
+
+    class CParams(ctypes.Structure):
+        _fields_ = [("scale", _dbl * dim), ("resolution", _dbl), ("com", _dbl * 2), ("limits", _p),
+                    ("obstacles", _p), ("n_obst", _ll), ("sat_half", _dbl * 2), ("connect_every", _ll),
+                    ("extension", _ll), ("combos", _p), ("n_combos", _ll)]
+
+    class CState(ctypes.Structure):
+        _fields_ = [("pair", _ll * 2), ("best", _dbl), ("attempts", _ll), ("rejected", _ll), ("repeats", _ll)]
+
+    return CTree, CParams, CState
+
+
+class _KernelTree:
+    """A Tree as the kernel sees it: its arrays plus the k-d tree arrays."""
+
+    def __init__(self, struct_type, tree: Tree, gains: np.ndarray, dt: float):
+        cap = len(tree.nodes)
+        self.tree = tree
+        for arr in (tree.nodes, tree.parent, tree.edges, tree.torques):
+            assert arr.flags.c_contiguous
+        self.scaled = np.empty_like(tree.nodes)
+        self.points = np.empty_like(tree.nodes)
+        self.perm = np.empty(cap, dtype=np.int64)
+        # struct sr_kd_node: lo, hi, left, right, axis (int64), split and a bounding box (double).
+        self.kd = np.empty((cap // 4 + 16, 6 + 2 * tree.nodes.shape[1]))
+        self.c = struct_type(count=tree.count, capacity=cap, nodes=_addr(tree.nodes), parent=_addr(tree.parent),
+                             edges=_addr(tree.edges), torques=_addr(tree.torques), scaled=_addr(self.scaled),
+                             points=_addr(self.points), perm=_addr(self.perm), kd=_addr(self.kd),
+                             kd_capacity=len(self.kd), scaled_count=0, indexed=0, root=-1,
+                             last_near=-1, last_target=-1,
+                             gains=(_dbl * 6)(*gains), dt=dt)
+
+    def sync(self) -> None:
+        self.tree.count = int(self.c.count)
+
+
+class SearchKernel:
+    """One BiRRT search (two trees) driven block by block from Python."""
+
+    def __init__(self, model: Model, checker: CompiledChecker, com, trees: list[Tree], *, scale: np.ndarray,
+                 resolution: float, connect_every: int, gains: list[np.ndarray], combos: np.ndarray | None,
+                 dt: float, pair: tuple[int, int], best: float):
+        dim = model.node_size
+        CTree, CParams, CState = _structs(dim)
+        self._fn = getattr(model.lib, f"{model.robot.c_name}_grow_birrt")
+        self._fn.argtypes = [_p, _p, _p, _p, _ll, _ll, _p, _p]
+        self._fn.restype = ctypes.c_int
+        self.dim = dim
+        # Arrays the parameter struct points into: kept alive by this object.
+        self._limits = np.ascontiguousarray(checker.limits, dtype=float)
+        self._obstacles = np.ascontiguousarray(checker.obstacles, dtype=float).reshape(-1, 6)
+        self._combos = np.ascontiguousarray(np.zeros((1, model.n)) if combos is None else combos, dtype=float)
+        self.params = CParams(scale=(_dbl * dim)(*scale), resolution=resolution, com=(_dbl * 2)(*np.asarray(com)),
+                              limits=_addr(self._limits), obstacles=_addr(self._obstacles),
+                              n_obst=len(self._obstacles), sat_half=(_dbl * 2)(*checker.sat_half),
+                              connect_every=connect_every, extension=0 if combos is None else 1,
+                              combos=_addr(self._combos), n_combos=len(self._combos))
+        self.trees = [_KernelTree(CTree, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
+        self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0)
+
+    def run(self, first: int, count: int, samples0: np.ndarray, samples1: np.ndarray) -> None:
+        """Iterations [first, first + count); samples: one random seed per non-connection iteration."""
+        s0 = np.ascontiguousarray(samples0, dtype=float)
+        s1 = np.ascontiguousarray(samples1, dtype=float)
+        rc = self._fn(ctypes.byref(self.params), ctypes.byref(self.trees[0].c), ctypes.byref(self.trees[1].c),
+                      ctypes.byref(self.state), first, count, _addr(s0) if s0.size else None,
+                      _addr(s1) if s1.size else None)
+        for t in self.trees:
+            t.sync()
+        if rc == 2:
+            raise RuntimeError("tree capacity exceeded")
+        if rc:
+            raise RuntimeError("a generated function failed inside the search kernel")
+
+    @property
+    def pair(self) -> tuple[int, int]:
+        return int(self.state.pair[0]), int(self.state.pair[1])
+
+    @property
+    def best(self) -> float:
+        return float(self.state.best)
+
+    @property
+    def stats(self) -> dict:
+        return {"attempts": int(self.state.attempts), "rejected": int(self.state.rejected),
+                "repeated_connections": int(self.state.repeats)}

@@ -1,0 +1,55 @@
+"""The BiRRT main loop in plain Python: the statement of what the compiled search kernel
+(modelgen/templates/search.c) does, iteration by iteration, used to test it node for node.
+
+Same random seeds (planner.birrt.sample_blocks), same extension and edge check, nearest
+neighbours from the KD-forest; one extension at a time, so it is slow.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .birrt import TreeSearchResult, sample_blocks, start_birrt, _make_extender
+
+__all__ = ["grow_birrt_reference"]
+
+
+def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension: str = "pvm",
+                         iterations: int | None = None) -> TreeSearchResult:
+    s = scenario.settings
+    iterations, space, trees, validator, pair, best = start_birrt(model, scenario, checker, com, peps, iterations)
+    pair = list(pair)
+    extenders = [_make_extender("torque" if extension == "torque" else "pvm", model, scenario, space, d)
+                 for d in (+1, -1)]
+    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0}
+    last = [(-1, -1), (-1, -1)]     # each tree's previous connection step: (nearest node, target)
+    for first, count, *seeds in sample_blocks(space, rng, iterations, s.batch, s.connect_every):
+        used = [0, 0]
+        for it in range(first, first + count):
+            connect = (it + 1) % s.connect_every == 0
+            for t in (0, 1):
+                if connect:
+                    seed = trees[1 - t].nodes[pair[1 - t]].copy()
+                else:
+                    seed = seeds[t][used[t]]
+                    used[t] += 1
+                tree = trees[t]
+                _, near = tree.nearest(seed[None, :])
+                if connect:
+                    # The same step as this tree's previous connection step would repeat it exactly.
+                    if last[t] == (int(near[0]), pair[1 - t]):
+                        stats["repeated_connections"] += 1
+                        continue
+                    last[t] = (int(near[0]), pair[1 - t])
+                start = tree.nodes[near]
+                states, torques = extenders[t](start, seed[None, :])
+                stats["attempts"] += 1
+                if not validator(start, states)[0]:
+                    stats["rejected"] += 1
+                    continue
+                new = tree.add(states[:, -1], near, states, torques)[0]
+                d, j = trees[1 - t].nearest(tree.nodes[new][None, :])
+                if d[0] < best:
+                    best = float(d[0])
+                    pair[t], pair[1 - t] = int(new), int(j[0])
+    stats["nodes"] = [len(trees[0]), len(trees[1])]
+    return TreeSearchResult(trees=trees, pair=(pair[0], pair[1]), distance=best, stats=stats)
