@@ -14,7 +14,11 @@ import numpy as np
 from .birrt import TreeSearchResult
 from .model import Model
 
-__all__ = ["JointPath", "satellite_angles", "connected_path", "tip_errors"]
+__all__ = ["JointPath", "satellite_angles", "connected_path", "tip_errors", "choose_connection",
+           "CONNECTION_CANDIDATES"]
+
+CONNECTION_CANDIDATES = 64     # close cross-tree pairs examined by choose_connection
+CHASE_TOLERANCE = 1e-7         # pairs whose distances agree this closely count as one (see _candidate_pairs)
 
 
 @dataclass(frozen=True)
@@ -37,10 +41,11 @@ def satellite_angles(model: Model, sat0: float, q: np.ndarray) -> np.ndarray:
     return float(sat0) + np.concatenate([[0.0], np.cumsum(inc)])
 
 
-def connected_path(model: Model, result: TreeSearchResult) -> JointPath:
+def connected_path(model: Model, result: TreeSearchResult, pair: tuple[int, int] | None = None) -> JointPath:
+    """The joint path through the pair (default: the search's closest pair)."""
     n = model.n
     t1 = result.trees[0]
-    a, b = result.pair
+    a, b = result.pair if pair is None else pair
     first = t1.branch_states(a)
     sat0 = float(t1.nodes[0, 0])
     if b < 0:     # single tree (RRT): no connection
@@ -59,3 +64,59 @@ def tip_errors(model: Model, com, sat_angle: float, q: np.ndarray, goal) -> dict
     return {"tip_position_error_m": float(np.hypot(tip[0] - goal.tip_position[0], tip[1] - goal.tip_position[1])),
             "tip_angle_error_rad": abs(dang),
             "final_satellite_angle_rad": float(sat_angle)}
+
+
+def _candidate_pairs(result: TreeSearchResult, count: int) -> list[tuple[int, int, float]]:
+    """Up to `count` close pairs (tree-1 node, tree-2 node, Eq. 21 distance), closest first: each
+    tree-2 node with its nearest tree-1 node.  Late in a search both trees often grow as two
+    chains chasing each other at a constant distance; pairs along such a chase give the same
+    joined path, so of pairs whose distances agree to CHASE_TOLERANCE only the first is kept.
+    The search's own pair is always included."""
+    from scipy.spatial import cKDTree
+
+    t1, t2 = result.trees
+    space = t1.space
+    a = space.scaled(t1.nodes[:len(t1)])
+    b = space.scaled(t2.nodes[:len(t2)])
+    # Bounded queries: only pairs within a few times the closest pair's distance can compete.
+    d, j = cKDTree(a).query(b, distance_upper_bound=max(4 * result.distance, 1e-9))
+    found = np.nonzero(np.isfinite(d))[0]
+    order = found[np.argsort(d[found], kind="stable")]
+    pairs = [(result.pair[0], result.pair[1], float(result.distance))]
+    for i in order:
+        if len(pairs) >= count:
+            break
+        if all(abs(d[i] - p[2]) > CHASE_TOLERANCE for p in pairs[-8:]):
+            pairs.append((int(j[i]), int(i), float(d[i])))
+    return pairs
+
+
+def choose_connection(model: Model, result: TreeSearchResult, validator, com, goal,
+                      count: int = CONNECTION_CANDIDATES) -> tuple[JointPath, dict]:
+    """Tree connection that looks at more than the closest pair.
+
+    The paper joins the closest pair (a, b); but tree 2's branch, shifted by the offset, is not
+    the branch that was collision-checked, and the offset's effect on the final tip pose depends
+    on the branches.  So up to `count` close pairs are joined; the delivered path is the
+    collision-free one (dense check of the shifted branch) with the smallest final tip error
+    relative to the tolerances, preferring paths that end inside the satellite-angle range.
+    If none is collision-free the closest pair's path is returned, as the paper would."""
+    if result.pair[1] < 0:
+        return connected_path(model, result), {"candidates": 0}
+    lo, hi = goal.sat_angle_range
+    scored = []
+    for rank, (a, b, dist) in enumerate(_candidate_pairs(result, count)):
+        path = connected_path(model, result, (a, b))
+        err = tip_errors(model, com, path.sat_angle[-1], path.q[-1], goal)
+        score = max(err["tip_position_error_m"] / goal.position_tolerance,
+                    err["tip_angle_error_rad"] / goal.angle_tolerance)
+        scored.append(((not lo <= path.sat_angle[-1] <= hi, score, rank), path, a, b, dist))
+    info = {"candidates": len(scored)}
+    # Collision checks (the costly part) in order of preference, until one passes.
+    for checked, (key, path, a, b, dist) in enumerate(sorted(scored, key=lambda c: c[0]), start=1):
+        if validator.valid_path(path.configs[path.split:]):
+            return path, dict(info, checked=checked, pair=[a, b], pair_distance=dist, pair_rank=key[2],
+                              collision_free=True)
+    closest = scored[0]
+    return closest[1], dict(info, checked=len(scored), pair=[closest[2], closest[3]], pair_distance=closest[4],
+                            pair_rank=0, collision_free=False)
