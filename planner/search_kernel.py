@@ -28,7 +28,8 @@ def _structs(dim: int):
     class CTree(ctypes.Structure):
         _fields_ = [("count", _ll), ("capacity", _ll), ("nodes", _p), ("parent", _p), ("edges", _p),
                     ("torques", _p), ("scaled", _p), ("points", _p), ("perm", _p),
-                    ("kd", _p), ("kd_capacity", _ll), ("scaled_count", _ll), ("indexed", _ll), ("root", _ll),
+                    ("kd", _p), ("kd_capacity", _ll), ("scaled_count", _ll), ("major_count", _ll), ("indexed", _ll),
+                    ("root", _ll), ("minor_root", _ll), ("kd_used", _ll),
                     ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl)]
 
     class CParams(ctypes.Structure):
@@ -54,11 +55,12 @@ class _KernelTree:
         self.points = np.empty_like(tree.nodes)
         self.perm = np.empty(cap, dtype=np.int64)
         # struct sr_kd_node: lo, hi, left, right, axis (int64), split and a bounding box (double).
-        self.kd = np.empty((cap // 4 + 16, 6 + 2 * tree.nodes.shape[1]))
+        self.kd = np.empty((cap // 2 + 32, 6 + 2 * tree.nodes.shape[1]))
         self.c = struct_type(count=tree.count, capacity=cap, nodes=_addr(tree.nodes), parent=_addr(tree.parent),
                              edges=_addr(tree.edges), torques=_addr(tree.torques), scaled=_addr(self.scaled),
                              points=_addr(self.points), perm=_addr(self.perm), kd=_addr(self.kd),
-                             kd_capacity=len(self.kd), scaled_count=0, indexed=0, root=-1,
+                             kd_capacity=len(self.kd), scaled_count=0, major_count=0, indexed=0, root=-1,
+                             minor_root=-1, kd_used=0,
                              last_near=-1, last_target=-1,
                              gains=(_dbl * 6)(*gains), dt=dt)
 

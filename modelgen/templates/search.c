@@ -44,11 +44,13 @@ typedef struct {                    /* mirrored by planner/search_kernel.py */
   double* points;                   /* capacity x D: the indexed nodes' scaled rows in tree order */
   long long* perm;                  /* capacity: node index of each tree-ordered row */
   struct sr_kd_node* kd;            /* kd_capacity entries */
-  long long kd_capacity;             /* at least capacity / 4 + 16 (leaves hold 8 to 16 rows) */
+  long long kd_capacity;            /* at least capacity / 2 + 32 (leaves hold 8 to 16 rows) */
   long long scaled_count;           /* nodes [0, scaled_count) have their scaled rows */
-  long long indexed;                /* nodes [0, indexed) are in the k-d tree, the rest are searched
-                                       one by one until the next rebuild */
-  long long root;
+  long long major_count;            /* tree-ordered rows [0, major_count) form the major k-d tree, */
+  long long indexed;                /* rows [major_count, indexed) the minor one; nodes from indexed on
+                                       are searched one by one until the next rebuild */
+  long long root, minor_root;       /* -1: empty */
+  long long kd_used;                /* k-d nodes of the major tree */
   long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
   double gains[6];                  /* extend_pvm gains, this tree's time direction included */
   double dt;                        /* signed step of the torque permutation */
@@ -75,26 +77,26 @@ typedef struct {
   long long repeats;                /* connection steps skipped as exact repeats */
 } @PREFIX@_search_state;
 
-/* ---- k-d tree: static, bucketed, rebuilt as the tree grows ----
+/* ---- k-d trees: static, bucketed, rebuilt as the tree grows ----
    Leaves hold up to SR_LEAF contiguous rows, so a leaf is one sequential scan; every node keeps
-   the bounding box of its rows, the pruning test.  Nodes added
-   since the last rebuild are scanned one by one; the tree is rebuilt when they exceed an
-   eighth of the indexed ones, which keeps both that scan and the rebuilds' total cost small. */
+   the bounding box of its rows, the pruning test.  Two trees per search tree (the logarithmic
+   method, two levels): a major one rebuilt when the minor one exceeds a sixteenth of it, and a
+   minor one over the newer nodes rebuilt whenever SR_PENDING nodes have piled up; the newest
+   ones are scanned one by one.  Rebuilds then cost O(log N) per node overall. */
+#define SR_PENDING 256
 #define SR_LEAF 16
 
-/* The bounding box of the rows idx[0..n) (written to lo, hi) and its widest axis. */
-static int sr_bounds(const @PREFIX@_search_tree* t, const long long* idx, long long n, double* lo, double* hi) {
-  double best = -1.0;
+/* The bounding box of the rows idx[0..n), written to lo and hi. */
+static void sr_bounds(const @PREFIX@_search_tree* t, const long long* idx, long long n, double* lo, double* hi) {
   long long i;
-  int k, axis = 0;
+  int k;
   for (k = 0; k < SR_D; ++k) { lo[k] = INFINITY; hi[k] = -INFINITY; }
   for (i = 0; i < n; ++i)
     for (k = 0; k < SR_D; ++k) {
       double v = t->scaled[idx[i] * SR_D + k];
-      lo[k] = fmin(lo[k], v); hi[k] = fmax(hi[k], v);
+      if (v < lo[k]) lo[k] = v;
+      if (v > hi[k]) hi[k] = v;
     }
-  for (k = 0; k < SR_D; ++k) if (hi[k] - lo[k] > best) { best = hi[k] - lo[k]; axis = k; }
-  return axis;
 }
 
 /* Reorder idx so that idx[m] holds the m-th smallest coordinate on `axis`, smaller or equal ones
@@ -113,24 +115,61 @@ static void sr_select(const @PREFIX@_search_tree* t, long long* idx, long long n
   }
 }
 
-static long long sr_kd_build(@PREFIX@_search_tree* t, long long lo, long long hi, long long* used) {
+/* The subtree over rows [lo, hi).  cell_lo, cell_hi bound the rows (the parent's cell cut at
+   its split); the widest side of the cell is split at the median, and each node's tight box,
+   the pruning test, is the union of its children's (a scan only at the leaves). */
+static long long sr_kd_build(@PREFIX@_search_tree* t, long long lo, long long hi, long long* used,
+                             const double* cell_lo, const double* cell_hi) {
   long long id = (*used)++, m = (lo + hi) / 2;
   struct sr_kd_node* n = t->kd + id;
-  n->lo = lo; n->hi = hi; n->left = n->right = -1; n->split = 0.0;
-  n->axis = sr_bounds(t, t->perm + lo, hi - lo, n->box_lo, n->box_hi);
-  if (hi - lo <= SR_LEAF) return id;
-  sr_select(t, t->perm + lo, hi - lo, m - lo, (int)n->axis);
-  n->split = t->scaled[t->perm[m] * SR_D + n->axis];
-  n->left = sr_kd_build(t, lo, m, used);
-  n->right = sr_kd_build(t, m, hi, used);
+  double child_lo[SR_D], child_hi[SR_D], widest = -1.0;
+  int k, axis = 0;
+  n->lo = lo; n->hi = hi; n->left = n->right = -1; n->split = 0.0; n->axis = 0;
+  if (hi - lo <= SR_LEAF) {
+    sr_bounds(t, t->perm + lo, hi - lo, n->box_lo, n->box_hi);
+    return id;
+  }
+  for (k = 0; k < SR_D; ++k) if (cell_hi[k] - cell_lo[k] > widest) { widest = cell_hi[k] - cell_lo[k]; axis = k; }
+  n->axis = axis;
+  sr_select(t, t->perm + lo, hi - lo, m - lo, axis);
+  n->split = t->scaled[t->perm[m] * SR_D + axis];
+  memcpy(child_lo, cell_lo, sizeof child_lo);
+  memcpy(child_hi, cell_hi, sizeof child_hi);
+  child_hi[axis] = n->split;
+  n->left = sr_kd_build(t, lo, m, used, child_lo, child_hi);
+  child_hi[axis] = cell_hi[axis];
+  child_lo[axis] = n->split;
+  n->right = sr_kd_build(t, m, hi, used, child_lo, child_hi);
+  for (k = 0; k < SR_D; ++k) {
+    const struct sr_kd_node *a = t->kd + n->left, *b = t->kd + n->right;
+    n->box_lo[k] = a->box_lo[k] < b->box_lo[k] ? a->box_lo[k] : b->box_lo[k];
+    n->box_hi[k] = a->box_hi[k] > b->box_hi[k] ? a->box_hi[k] : b->box_hi[k];
+  }
   return id;
 }
 
-static void sr_kd_rebuild(@PREFIX@_search_tree* t) {
-  long long i, used = 0;
-  for (i = 0; i < t->count; ++i) t->perm[i] = i;
-  t->root = sr_kd_build(t, 0, t->count, &used);
-  for (i = 0; i < t->count; ++i) memcpy(t->points + i * SR_D, t->scaled + t->perm[i] * SR_D, sizeof(double) * SR_D);
+/* The root of a subtree over rows [lo, hi): its cell is the rows' bounding box. */
+static long long sr_kd_build_root(@PREFIX@_search_tree* t, long long lo, long long hi, long long* used) {
+  double box_lo[SR_D], box_hi[SR_D];
+  sr_bounds(t, t->perm + lo, hi - lo, box_lo, box_hi);
+  return sr_kd_build(t, lo, hi, used, box_lo, box_hi);
+}
+
+/* Rebuild the minor tree over rows [major_count, count), or both trees over all rows. */
+static void sr_kd_rebuild(@PREFIX@_search_tree* t, int major) {
+  long long i, used, first = major ? 0 : t->major_count;
+  for (i = first; i < t->count; ++i) t->perm[i] = i;     /* node i sits at row i until rebuilt */
+  if (major) {
+    used = 0;
+    t->root = sr_kd_build_root(t, 0, t->count, &used);
+    t->kd_used = used;
+    t->major_count = t->count;
+    t->minor_root = -1;
+  } else {
+    used = t->kd_used;
+    t->minor_root = sr_kd_build_root(t, first, t->count, &used);
+  }
+  for (i = first; i < t->count; ++i) memcpy(t->points + i * SR_D, t->scaled + t->perm[i] * SR_D, sizeof(double) * SR_D);
   t->indexed = t->count;
 }
 
@@ -150,7 +189,7 @@ static double sr_box_dist2(const struct sr_kd_node* n, const double* x) {
   double d2 = 0.0;
   int k;
   for (k = 0; k < SR_D; ++k) {
-    double e = fmax(fmax(n->box_lo[k] - x[k], x[k] - n->box_hi[k]), 0.0);
+    double e = x[k] < n->box_lo[k] ? n->box_lo[k] - x[k] : (x[k] > n->box_hi[k] ? x[k] - n->box_hi[k] : 0.0);
     d2 += e * e;
   }
   return d2;
@@ -194,6 +233,7 @@ static long long sr_nearest(const @PREFIX@_search_tree* t, const double* scale, 
   long long i;
   for (k = 0; k < SR_D; ++k) xs[k] = x[k] * scale[k];
   if (t->root >= 0) sr_kd_search(t, t->root, xs, &best, &d2);
+  if (t->minor_root >= 0) sr_kd_search(t, t->minor_root, xs, &best, &d2);
   for (i = t->indexed; i < t->count; ++i) sr_consider(i, sr_dist2(t->scaled + i * SR_D, xs), &best, &d2);
   *dist = sqrt(d2);
   return best;
@@ -206,7 +246,8 @@ static void sr_index_new_nodes(@PREFIX@_search_tree* t, const double* scale) {
   for (i = t->scaled_count; i < t->count; ++i)
     for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
   t->scaled_count = t->count;
-  if (t->count - t->indexed > (t->indexed / 8 > 64 ? t->indexed / 8 : 64)) sr_kd_rebuild(t);
+  if (t->count - t->indexed > SR_PENDING)
+    sr_kd_rebuild(t, t->count - t->major_count > t->major_count / 16);
 }
 
 /* ---- extension and edge validity ---- */
