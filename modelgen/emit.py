@@ -79,10 +79,11 @@ def _collision_source(prefix: str, funcs: list[ca.Function]) -> str:
 
 def _search_source(prefix: str, funcs: list[ca.Function]) -> str:
     """The BiRRT main loop (templates/search.c) bound to this robot's extension functions."""
-    used = [g for g in funcs if g.name() in (f"{prefix}_extend_pvm", f"{prefix}_propagate")]
+    used = [g for g in funcs if g.name() in (f"{prefix}_extend_pvm", f"{prefix}_propagate", f"{prefix}_tip_pose")]
     states = next(g for g in used if g.name() == f"{prefix}_propagate").size1_out(0)
     text = (Path(__file__).parent / "templates" / "search.c").read_text()
-    for token, value in {"@PREFIX@": prefix, "@N@": used[0].size1_in(0) // 2 - 1, "@SUBSTEPS@": states,
+    nodes = next(g for g in used if g.name() == f"{prefix}_propagate").size1_in(0)
+    for token, value in {"@PREFIX@": prefix, "@N@": nodes // 2 - 1, "@SUBSTEPS@": states,
                          "@SZ_W@": max(max(g.sz_w() for g in used), 1),
                          "@SZ_IW@": max(max(g.sz_iw() for g in used), 1),
                          "@SZ_ARG@": max(max(g.sz_arg() for g in used), 3),

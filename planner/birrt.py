@@ -2,9 +2,8 @@
 
 One main-loop iteration extends each tree once (paper Algorithm 1).  The BiRRT runs in the
 compiled search kernel (modelgen/templates/search.c), a block of `settings.batch` iterations per
-call, with the block's random seeds drawn here by NumPy.  The RRT baseline stays in Python:
-its block's seeds find their nearest nodes with one KD-forest query, are extended in one
-compiled call and collision-checked in one call.
+call, with the block's random seeds drawn here by NumPy; so does the RRT baseline.
+planner.search_reference states both loops in Python.
 """
 from __future__ import annotations
 
@@ -19,7 +18,9 @@ from .scenario import Scenario
 from .space import StateSpace
 from .tree import Tree
 
-__all__ = ["TreeSearchResult", "grow_birrt", "grow_rrt"]
+__all__ = ["TreeSearchResult", "grow_birrt", "grow_rrt", "RRT_XI"]
+
+RRT_XI = (1.0, 1.0)     # ξ1, ξ2 of the RRT's Cartesian distance (paper Eq. 35)
 
 
 @dataclass
@@ -34,20 +35,6 @@ def _make_extender(kind: str, model: Model, scenario: Scenario, space: StateSpac
     if kind == "torque":
         return TorquePermutationExtender(model, scenario.settings, space, direction)
     return PVMExtender(model, scenario.settings, direction)
-
-
-def _extend(tree: Tree, seeds: np.ndarray, extender, validator: EdgeValidator, stats: dict):
-    if len(seeds) == 0:
-        return np.zeros(0, dtype=np.int64)
-    _, near = tree.nearest(seeds)
-    start = tree.nodes[near]
-    states, torques = extender(start, seeds)
-    ok = validator(start, states)
-    stats["attempts"] += len(seeds)
-    stats["rejected"] += int((~ok).sum())
-    if not ok.any():
-        return np.zeros(0, dtype=np.int64)
-    return tree.add(states[ok, -1], near[ok], states[ok], torques[ok])
 
 
 def _setup(model: Model, scenario: Scenario, checker, com, iterations: int | None):
@@ -98,33 +85,39 @@ def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com:
     return TreeSearchResult(trees=trees, pair=kernel.pair, distance=kernel.best, stats=stats)
 
 
-def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
-             rng: np.random.Generator, *, iterations: int | None = None, progress=None,
-             xi: tuple[float, float] = (1.0, 1.0)) -> TreeSearchResult:
-    """RRT PVM: one tree from the start; the delivered node minimises the Cartesian
-    D = ξ1 ‖Δd_tip‖ + ξ2 |Δθ_tip| (paper Eq. 35).  The final satellite angle is not constrained."""
-    s = scenario.settings
+def start_rrt(model: Model, scenario: Scenario, checker, com, iterations: int | None):
+    """The RRT's tree and the Cartesian distance D (paper Eq. 35) of nodes to the goal pose."""
     iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
     tree = Tree(space, start, iterations, substeps, +1)
-    extender = PVMExtender(model, s, +1)
-    stats = {"attempts": 0, "rejected": 0}
     goal_xy, goal_angle = np.asarray(scenario.goal.tip_position), scenario.goal.tip_angle
 
-    def cartesian_distance(nodes):
+    def cartesian_distance(nodes, xi=RRT_XI):
         tip = model.fn["tip_pose"].batch(nodes[:, 0], nodes[:, 1:model.n + 1], com)
         dang = np.angle(np.exp(1j * (tip[:, 2] - goal_angle)))
         return xi[0] * np.linalg.norm(tip[:, :2] - goal_xy, axis=1) + xi[1] * np.abs(dang)
 
-    best_i, best = 0, float(cartesian_distance(start[None, :])[0])
-    for block in range(0, iterations, s.batch):
-        it = np.arange(block, min(block + s.batch, iterations))
-        new = _extend(tree, space.sample(rng, len(it)), extender, validator, stats)
-        if len(new):
-            d = cartesian_distance(tree.nodes[new])
-            k = int(d.argmin())
-            if d[k] < best:
-                best_i, best = int(new[k]), float(d[k])
+    return iterations, space, tree, validator, cartesian_distance
+
+
+def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
+             rng: np.random.Generator, *, iterations: int | None = None, progress=None) -> TreeSearchResult:
+    """RRT PVM: one tree from the start; the delivered node minimises the Cartesian
+    D = ξ1 ‖Δd_tip‖ + ξ2 |Δθ_tip| (paper Eq. 35).  The final satellite angle is not constrained.
+    Runs in the compiled search kernel; planner.search_reference.grow_rrt_reference is the same
+    loop in Python."""
+    from .search_kernel import SearchKernel
+
+    s = scenario.settings
+    iterations, space, tree, _, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
+    best = float(cartesian_distance(tree.nodes[:1])[0])
+    kernel = SearchKernel(model, checker, com, [tree], scale=space.scale, resolution=s.edge_resolution,
+                          connect_every=s.connect_every, dt=s.dt, pair=(0, -1), best=best, combos=None,
+                          gains=[PVMExtender(model, s, +1).gains])
+    goal = np.r_[scenario.goal.tip_position, scenario.goal.tip_angle, RRT_XI]
+    for first in range(0, iterations, s.batch):
+        count = min(s.batch, iterations - first)
+        kernel.run_rrt(space.sample(rng, count), goal)
         if progress is not None:
-            progress(len(it), best)
-    stats["nodes"] = [len(tree)]
-    return TreeSearchResult(trees=[tree], pair=(best_i, -1), distance=best, stats=stats)
+            progress(count, kernel.best)
+    stats = dict(kernel.stats, nodes=[len(tree)])
+    return TreeSearchResult(trees=[tree], pair=(kernel.pair[0], -1), distance=kernel.best, stats=stats)

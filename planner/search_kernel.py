@@ -69,7 +69,8 @@ class _KernelTree:
 
 
 class SearchKernel:
-    """One BiRRT search (two trees) driven block by block from Python."""
+    """One search driven block by block from Python: the BiRRT (two trees, `run`) or the RRT
+    baseline (one tree, `run_rrt`)."""
 
     def __init__(self, model: Model, checker: CompiledChecker, com, trees: list[Tree], *, scale: np.ndarray,
                  resolution: float, connect_every: int, gains: list[np.ndarray], combos: np.ndarray | None,
@@ -79,6 +80,9 @@ class SearchKernel:
         self._fn = getattr(model.lib, f"{model.robot.c_name}_grow_birrt")
         self._fn.argtypes = [_p, _p, _p, _p, _ll, _ll, _p, _p]
         self._fn.restype = ctypes.c_int
+        self._fn_rrt = getattr(model.lib, f"{model.robot.c_name}_grow_rrt")
+        self._fn_rrt.argtypes = [_p, _p, _p, _ll, _p, _p]
+        self._fn_rrt.restype = ctypes.c_int
         self.dim = dim
         # Arrays the parameter struct points into: kept alive by this object.
         self._limits = np.ascontiguousarray(checker.limits, dtype=float)
@@ -94,11 +98,23 @@ class SearchKernel:
 
     def run(self, first: int, count: int, samples0: np.ndarray, samples1: np.ndarray) -> None:
         """Iterations [first, first + count); samples: one random seed per non-connection iteration."""
+        assert len(self.trees) == 2, "run() is the BiRRT; the RRT is run_rrt()"
         s0 = np.ascontiguousarray(samples0, dtype=float)
         s1 = np.ascontiguousarray(samples1, dtype=float)
         rc = self._fn(ctypes.byref(self.params), ctypes.byref(self.trees[0].c), ctypes.byref(self.trees[1].c),
                       ctypes.byref(self.state), first, count, _addr(s0) if s0.size else None,
                       _addr(s1) if s1.size else None)
+        self._finish(rc)
+
+    def run_rrt(self, samples: np.ndarray, goal: np.ndarray) -> None:
+        """One RRT iteration per sample; goal = (x, y, angle, ξ1, ξ2) of the Cartesian distance."""
+        s = np.ascontiguousarray(samples, dtype=float)
+        g = np.ascontiguousarray(goal, dtype=float)
+        rc = self._fn_rrt(ctypes.byref(self.params), ctypes.byref(self.trees[0].c), ctypes.byref(self.state),
+                          len(s), _addr(s) if s.size else None, _addr(g))
+        self._finish(rc)
+
+    def _finish(self, rc: int) -> None:
         for t in self.trees:
             t.sync()
         if rc == 2:

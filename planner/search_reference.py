@@ -1,16 +1,17 @@
 """The BiRRT main loop in plain Python: the statement of what the compiled search kernel
 (modelgen/templates/search.c) does, iteration by iteration, used to test it node for node.
 
-Same random seeds (planner.birrt.sample_blocks), same extension and edge check, nearest
-neighbours from the KD-forest; one extension at a time, so it is slow.
+Same random seeds (planner.birrt.sample_blocks; for the RRT one per iteration, drawn per block),
+same extension and edge check, nearest neighbours from the KD-forest; one extension at a time,
+so it is slow.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .birrt import TreeSearchResult, sample_blocks, start_birrt, _make_extender
+from .birrt import RRT_XI, TreeSearchResult, _make_extender, sample_blocks, start_birrt, start_rrt
 
-__all__ = ["grow_birrt_reference"]
+__all__ = ["grow_birrt_reference", "grow_rrt_reference"]
 
 
 def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension: str = "pvm",
@@ -53,3 +54,26 @@ def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension:
                     pair[t], pair[1 - t] = int(new), int(j[0])
     stats["nodes"] = [len(trees[0]), len(trees[1])]
     return TreeSearchResult(trees=trees, pair=(pair[0], pair[1]), distance=best, stats=stats)
+
+
+def grow_rrt_reference(model, scenario, checker, com, rng, *, iterations: int | None = None) -> TreeSearchResult:
+    s = scenario.settings
+    iterations, space, tree, validator, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
+    extender = _make_extender("pvm", model, scenario, space, +1)
+    best_i, best = 0, float(cartesian_distance(tree.nodes[:1])[0])
+    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0}
+    for first in range(0, iterations, s.batch):
+        for seed in space.sample(rng, min(s.batch, iterations - first)):
+            _, near = tree.nearest(seed[None, :])
+            start = tree.nodes[near]
+            states, torques = extender(start, seed[None, :])
+            stats["attempts"] += 1
+            if not validator(start, states)[0]:
+                stats["rejected"] += 1
+                continue
+            new = tree.add(states[:, -1], near, states, torques)[0]
+            d = float(cartesian_distance(tree.nodes[new][None, :], RRT_XI)[0])
+            if d < best:
+                best_i, best = int(new), d
+    stats["nodes"] = [len(tree)]
+    return TreeSearchResult(trees=[tree], pair=(best_i, -1), distance=best, stats=stats)

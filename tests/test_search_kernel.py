@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner.birrt import grow_birrt
+from planner.birrt import grow_birrt, grow_rrt
 from planner.collision import CollisionChecker
 from planner.model import load_model
 from planner.pep import find_peps
 from planner.scenario import load_scenario
-from planner.search_reference import grow_birrt_reference
+from planner.search_reference import grow_birrt_reference, grow_rrt_reference
 from planner.validity import CompiledChecker
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,3 +60,18 @@ def test_no_node_is_added_twice_by_repeated_connection_steps():
     for tree in result.trees:
         nodes = tree.nodes[:len(tree)]
         assert len(np.unique(nodes, axis=0)) == len(nodes)
+
+
+@pytest.mark.parametrize("name", ["scenario_a", "scenario_b"])
+def test_rrt_kernel_grows_the_reference_tree(name):
+    sc, model, checker, com, _ = _setup(name)
+    fast = grow_rrt(model, sc, checker, com, np.random.default_rng(4), iterations=1500)
+    slow = grow_rrt_reference(model, sc, checker, com, np.random.default_rng(4), iterations=1500)
+    assert fast.pair == slow.pair and fast.distance == pytest.approx(slow.distance, rel=1e-12, abs=0)
+    for key in ("attempts", "rejected", "nodes"):
+        assert fast.stats[key] == slow.stats[key], key
+    a, b = fast.trees[0], slow.trees[0]
+    k = len(a)
+    assert k == len(b) > 1
+    for name_ in ("nodes", "parent", "edges", "torques"):
+        assert np.array_equal(getattr(a, name_)[:k], getattr(b, name_)[:k]), name_

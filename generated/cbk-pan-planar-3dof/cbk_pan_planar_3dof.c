@@ -18955,6 +18955,9 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_valid_configurations(
    planner/search_reference.py is the Python statement of the same loop that this is tested
    against, node for node. */
 #include <string.h>
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
 
 #define SR_NJ 3                   /* joints */
 #define SR_C (SR_NJ + 1)            /* configuration (Θ, θ) */
@@ -18964,6 +18967,7 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_valid_configurations(
 
 int cbk_pan_planar_3dof_extend_pvm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cbk_pan_planar_3dof_propagate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cbk_pan_planar_3dof_tip_pose(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cbk_pan_planar_3dof_valid_configurations(casadi_int n, const double* cfg, const double* com, const double* limits,
                                   const double* obstacles, casadi_int n_obst, const double* sat_half,
                                   double* out);
@@ -19265,15 +19269,15 @@ static int sr_valid_edge(const cbk_pan_planar_3dof_search_params* P, const doubl
 }
 
 /* Extend tree `t` toward `seed`; on success add the node and update the closest pair. */
-/* Extend tree t toward seed; target >= 0 marks a connection step toward that node of the other
-   tree.  A connection step from the same node toward the same target as this tree's previous
-   one would repeat it exactly (the extension is deterministic), so it is skipped. */
-static int sr_grow(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3dof_search_tree* trees[2], int t, const double* seed,
-                   long long target, cbk_pan_planar_3dof_search_state* st) {
-  cbk_pan_planar_3dof_search_tree* tree = trees[t];
-  const cbk_pan_planar_3dof_search_tree* other = trees[1 - t];
+/* Extend `tree` toward seed; *added is the new node (-1 if none).  target >= 0 marks a
+   connection step toward that node of the other tree: one from the same node toward the same
+   target as this tree's previous one would repeat it exactly (the extension is deterministic),
+   so it is skipped. */
+static int sr_grow(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3dof_search_tree* tree, const double* seed,
+                   long long target, cbk_pan_planar_3dof_search_state* st, long long* added) {
   double states[SR_S * SR_D], torque[SR_NJ], dist;
-  long long near, i, j;
+  long long near, i;
+  *added = -1;
   near = sr_nearest(tree, P->scale, seed, INFINITY, &dist);
   if (target >= 0) {
     if (near == tree->last_near && target == tree->last_target) { st->repeats++; return 0; }
@@ -19290,13 +19294,7 @@ static int sr_grow(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3d
   memcpy(tree->torques + i * SR_NJ, torque, sizeof(double) * SR_NJ);
   tree->parent[i] = near;
   sr_index_new_nodes(tree, P->scale);
-  /* Only a node closer than the best pair matters: the query is bounded by it. */
-  j = sr_nearest(other, P->scale, tree->nodes + i * SR_D, st->best, &dist);
-  if (j >= 0 && dist < st->best) {
-    st->best = dist;
-    st->pair[t] = i;
-    st->pair[1 - t] = j;
-  }
+  *added = i;
   return 0;
 }
 
@@ -19309,7 +19307,7 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_grow_birrt(const cbk_pan_planar_3do
                                              const double* samples1) {
   cbk_pan_planar_3dof_search_tree* trees[2];
   const double* samples[2];
-  long long it;
+  long long it, added;
   int t, rc;
   double seed[SR_D];
   trees[0] = t0; trees[1] = t1;
@@ -19325,7 +19323,48 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_grow_birrt(const cbk_pan_planar_3do
         memcpy(seed, samples[t], sizeof(double) * SR_D);
         samples[t] += SR_D;
       }
-      if ((rc = sr_grow(P, trees, t, seed, connect ? st->pair[1 - t] : -1, st))) return rc;
+      if ((rc = sr_grow(P, trees[t], seed, connect ? st->pair[1 - t] : -1, st, &added))) return rc;
+      if (added >= 0) {
+        /* Only a node closer than the best pair matters: the query is bounded by it. */
+        double dist;
+        long long j = sr_nearest(trees[1 - t], P->scale, trees[t]->nodes + added * SR_D, st->best, &dist);
+        if (j >= 0 && dist < st->best) {
+          st->best = dist;
+          st->pair[t] = added;
+          st->pair[1 - t] = j;
+        }
+      }
+    }
+  }
+  return 0;
+}
+
+/* The RRT PVM baseline: one tree from the start, a random seed every iteration (samples: D
+   numbers per iteration); st->pair[0] tracks the node of least Cartesian distance to the goal
+   pose, D = xi1 |tip - goal| + xi2 |tip angle - goal angle| (paper Eq. 35), st->best its D.
+   goal = (x, y, angle, xi1, xi2). */
+CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_grow_rrt(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3dof_search_tree* tree,
+                                           cbk_pan_planar_3dof_search_state* st, long long count, const double* samples,
+                                           const double* goal) {
+  casadi_real w[140], tip[3];
+  casadi_int iw[1];
+  const casadi_real* arg[3];
+  casadi_real* res[2];
+  long long it, added;
+  int i, rc;
+  for (i = 0; i < 3; ++i) arg[i] = 0;
+  for (i = 0; i < 2; ++i) res[i] = 0;
+  sr_index_new_nodes(tree, P->scale);
+  for (it = 0; it < count; ++it, samples += SR_D) {
+    if ((rc = sr_grow(P, tree, samples, -1, st, &added))) return rc;
+    if (added >= 0) {
+      const double* node = tree->nodes + added * SR_D;
+      double dang, d;
+      arg[0] = node; arg[1] = node + 1; arg[2] = P->com; res[0] = tip;
+      if (cbk_pan_planar_3dof_tip_pose(arg, res, iw, w, 0)) return 1;
+      dang = remainder(tip[2] - goal[2], 2.0 * M_PI);
+      d = goal[3] * hypot(tip[0] - goal[0], tip[1] - goal[1]) + goal[4] * fabs(dang);
+      if (d < st->best) { st->best = d; st->pair[0] = added; }
     }
   }
   return 0;
