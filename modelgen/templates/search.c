@@ -88,7 +88,7 @@ typedef struct {
    minor one over the newer nodes rebuilt whenever SR_PENDING nodes have piled up; the newest
    ones are scanned one by one.  Rebuilds then cost O(log N) per node overall. */
 #define SR_PENDING 256
-#define SR_LEAF 16
+#define SR_LEAF 32
 
 /* The bounding box of the rows idx[0..n), written to lo and hi. */
 static void sr_bounds(const @PREFIX@_search_tree* t, const long long* idx, long long n, double* lo, double* hi) {
