@@ -84,10 +84,10 @@ typedef struct {
 /* ---- k-d trees: static, bucketed, rebuilt as the tree grows ----
    Leaves hold up to SR_LEAF contiguous rows, so a leaf is one sequential scan; every node keeps
    the bounding box of its rows, the pruning test.  Two trees per search tree (the logarithmic
-   method, two levels): a major one rebuilt when the minor one exceeds a sixteenth of it, and a
+   method, two levels): a major one rebuilt when the minor one exceeds an eighth of it, and a
    minor one over the newer nodes rebuilt whenever SR_PENDING nodes have piled up; the newest
    ones are scanned one by one.  Rebuilds then cost O(log N) per node overall. */
-#define SR_PENDING 256
+#define SR_PENDING 512
 #define SR_LEAF 32
 
 /* The bounding box of the rows idx[0..n), written to lo and hi. */
@@ -251,7 +251,7 @@ static void sr_index_new_nodes(@PREFIX@_search_tree* t, const double* scale) {
     for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
   t->scaled_count = t->count;
   if (t->count - t->indexed > SR_PENDING)
-    sr_kd_rebuild(t, t->count - t->major_count > t->major_count / 16);
+    sr_kd_rebuild(t, t->count - t->major_count > t->major_count / 8);
 }
 
 /* ---- extension and edge validity ---- */
