@@ -1,7 +1,7 @@
 """``planner.plan``: the whole method on one scenario, as the command line runs it.
 
-PEPs -> tree search -> connection -> smoothing -> time parametrisation -> verification on the
-full dynamics -> report.  Pure computation: writing files is :mod:`planner.output`'s job.
+PEPs -> tree search -> connection -> smoothing -> refinement (NLP) -> time parametrisation ->
+verification on the full dynamics -> report.  Pure computation: writing files is :mod:`planner.output`'s job.
 """
 from __future__ import annotations
 
@@ -16,10 +16,11 @@ from modelgen.spec import SpecError
 
 from .birrt import TreeSearchResult, grow_birrt, grow_rrt
 from .collision import CollisionChecker
-from .connect import JointPath, connected_path, satellite_angles, tip_errors
+from .connect import JointPath, choose_connection, satellite_angles, tip_errors
 from .extend import EdgeValidator
 from .model import Model, load_model
 from .pep import find_peps
+from .refine import refine_path
 from .scenario import Scenario, load_scenario, with_settings
 from .smooth import cosine_resample, shortcut
 from .trajectory import Trajectory, time_parametrise
@@ -29,6 +30,7 @@ from .verify import simulate_full
 __all__ = ["plan", "PlanResult", "InvalidStartError", "EXIT_PROPER", "EXIT_NOT_FOUND"]
 
 EXIT_PROPER, EXIT_NOT_FOUND = 0, 3
+SEARCH_EXTRA_MARGIN = 0.003      # m: the tree search and the connection keep this much farther off
 SMOOTHING_EXTRA_MARGIN = 0.003   # m, see plan()
 
 
@@ -43,9 +45,10 @@ class PlanResult:
     search: TreeSearchResult
     peps: np.ndarray
     raw_path: JointPath
-    smoothed_q: np.ndarray
+    smoothed_q: np.ndarray          # the joint points that were timed: refined if report["refined"]
     trajectory: Trajectory
     model: Model
+    unrefined_q: np.ndarray | None = None   # the smoothed points before refinement
 
     @property
     def success(self) -> bool:
@@ -62,9 +65,10 @@ def _within(errors: dict, goal) -> bool:
 
 
 def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed: int | None = None,
-         planner: str | None = None, smooth: bool = True, progress: bool = False, model: Model | None = None,
-         verify: bool = True, settings: dict | None = None) -> PlanResult:
-    """Plan one scenario.  ``settings`` overrides planner settings by name (like ``--set``)."""
+         planner: str | None = None, smooth: bool = True, refine: bool = True, progress: bool = False,
+         model: Model | None = None, verify: bool = True, settings: dict | None = None) -> PlanResult:
+    """Plan one scenario.  ``settings`` overrides planner settings by name (like ``--set``);
+    ``refine=False`` skips the refinement NLP (planner.refine) after smoothing."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     overrides = dict(settings or {})
@@ -83,6 +87,15 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         raise InvalidStartError(scenario.path, "start.joints_deg",
                                 "a collision-free start configuration (the arm touches an obstacle, "
                                 "the satellite or itself)")
+    # Tree paths run along the edges of free space, and the timing spline strays from the
+    # resampled path by up to about a millimetre (more at the connection's kink), which would cross
+    # the margin there.  So the search, the connection and the resampling see obstacles 3 mm
+    # larger than the delivered trajectory is checked against, as the shortcutting does.
+    # The start itself may be closer than that (Scenario A's is, by 0.7 mm): then the padding is
+    # what the start allows (bisection), else tree 1 could not leave it.
+    extra = _start_slack(model, scenario, start_q, com, SEARCH_EXTRA_MARGIN)
+    search_reference = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin + extra)
+    search_checker = CompiledChecker(model, search_reference)
     t_start = time.perf_counter()
     rng = np.random.default_rng(s.seed)
     bar = _progress_bar(s.iterations, scenario.name, s.planner) if progress else None
@@ -91,21 +104,22 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     try:
         if s.planner == "rrt-pvm":
             peps, pep_summary = np.zeros((0, model.node_size)), None
-            search = grow_rrt(model, scenario, checker, com, rng, progress=callback)
+            search = grow_rrt(model, scenario, search_checker, com, rng, progress=callback)
         else:
-            pep_result = find_peps(model, scenario, reference, com, s)
+            pep_result = find_peps(model, scenario, search_reference, com, s)
             peps, pep_summary = pep_result.nodes, pep_result.summary.as_dict()
-            search = grow_birrt(model, scenario, checker, com, peps, rng, progress=callback,
+            search = grow_birrt(model, scenario, search_checker, com, peps, rng, progress=callback,
                                 extension="torque" if s.planner == "birrt-torque" else "pvm")
     finally:
         if bar is not None:
             bar.close()
     t_search = time.perf_counter()
 
-    raw = connected_path(model, search)
-    raw_err = tip_errors(model, com, raw.sat_angle[-1], raw.q[-1], scenario.goal)
     validator = EdgeValidator(model, checker, com, s.edge_resolution)
-    resampled = cosine_resample(raw.q, s.smooth_points)
+    search_validator = EdgeValidator(model, search_checker, com, s.edge_resolution)
+    raw, connection = choose_connection(model, search, search_validator, com, scenario.goal)
+    raw_err = tip_errors(model, com, raw.sat_angle[-1], raw.q[-1], scenario.goal)
+    resampled = _resample_collision_free(model, scenario, search_validator, validator, com, raw.q, s.smooth_points)
     points, moves = resampled, 0
     if smooth and s.smooth_sweeps > 0:
         # Shortcut against obstacles inflated a little more than the margin: the timing spline
@@ -117,14 +131,27 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     t_smooth = time.perf_counter()
     sat_pts = satellite_angles(model, scenario.start.sat_angle, points)
     smooth_err = tip_errors(model, com, sat_pts[-1], points[-1], scenario.goal)
-
-    traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
-    collision_free = validator.valid_path(traj.configs)
-    if not collision_free and moves:
-        # Deliver the unshortcut path rather than a colliding one.
-        points, moves = resampled, 0
+    unrefined = points
+    # Candidates in order of preference: the refined path, the smoothed one, the unshortcut one;
+    # the first whose timed trajectory is collision-free is delivered (else the last).
+    candidates = [(points, False)] + ([(resampled, False)] if moves else [])
+    if refine:
+        refined = refine_path(model, scenario, points, scenario.start.sat_angle, com)
+        refinement = {"enabled": True, **refined.report}
+        if refined.delivered:
+            candidates.insert(0, (refined.q, True))
+    else:
+        refinement = {"enabled": False, "delivered": False, "reason": "disabled"}
+    for points, is_refined in candidates:
         traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
         collision_free = validator.valid_path(traj.configs)
+        if collision_free:
+            break
+        if is_refined:
+            refinement.update(delivered=False, reason="the timed refined trajectory collides (dense check)")
+    if moves and points is resampled:
+        moves = 0           # delivered the unshortcut path rather than a colliding one
+    is_refined = bool(is_refined and collision_free)
     final_err = tip_errors(model, com, traj.sat_angle[-1], traj.q[-1], scenario.goal)
     points_xy = model.fn["joint_positions"].batch(traj.sat_angle, traj.q, com)
     clearance = float(checker.clearance(traj.sat_angle, points_xy).min()) if scenario.obstacles else math.inf
@@ -146,12 +173,15 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "pep_summary": pep_summary,
         "tree_distance": float(search.distance),
         "connection_offset_rad": raw.offset.tolist(),
+        "connection": connection,
         "raw": raw_err,
         "smoothed": smooth_err,
         "final": final_err,
-        "refined": False,
-        "smoothing": {"enabled": bool(smooth), "accepted_moves": int(moves), "points": int(s.smooth_points)},
+        "refined": is_refined,
+        "refinement": refinement,
+        "smoothing": {"enabled": bool(smooth), "accepted_moves": int(moves), "points": int(len(resampled))},
         "collision_free": bool(collision_free),
+        "search_margin_m": float(search_reference.margin),
         "min_clearance_m": clearance,
         "plan_time_s": t_smooth - t_start,
         "search_time_s": t_search - t_start,
@@ -167,7 +197,38 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "settings": {k: getattr(s, k) for k in s.__dataclass_fields__},
     }
     return PlanResult(scenario=scenario, report=report, search=search, peps=peps, raw_path=raw,
-                      smoothed_q=points, trajectory=traj, model=model)
+                      smoothed_q=points, trajectory=traj, model=model, unrefined_q=unrefined)
+
+
+def _start_slack(model, scenario, start_q, com, most: float, steps: int = 12) -> float:
+    """The largest extra margin up to `most` at which the start is still valid (90 % of it)."""
+    def valid(extra):
+        ref = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin + extra)
+        return bool(ref.valid_configurations(model, np.array([scenario.start.sat_angle]), start_q[None, :], com)[0])
+
+    if valid(most):
+        return most
+    lo, hi = 0.0, most
+    for _ in range(steps):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if valid(mid) else (lo, mid)
+    return 0.9 * lo
+
+
+def _resample_collision_free(model, scenario, path_validator, validator, com, q, n_points: int, doublings: int = 3):
+    """Cosine resampling (smoothing step (a)) joins points of the tree's path by straight
+    segments, which cut its corners, and the timing spline through them strays a little from
+    those segments; the number of points is doubled (up to `doublings` times) until both the
+    resampled path (by `path_validator`) and its timed trajectory (by `validator`) are collision-free."""
+    for k in range(doublings + 1):
+        points = cosine_resample(q, n_points * 2 ** k)
+        sat = satellite_angles(model, scenario.start.sat_angle, points)
+        if path_validator.valid_path(np.column_stack([sat, points])):
+            timed = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration,
+                                     scenario.settings.sample_rate)
+            if validator.valid_path(timed.configs):
+                break
+    return points
 
 
 def _smooth(model, scenario, validator, com, points):

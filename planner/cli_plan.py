@@ -15,6 +15,8 @@ def register(sub, repo: Path) -> None:
     p.add_argument("--seed", type=int, help="random seed (results are reproducible from it)")
     p.add_argument("--out", help="output folder (default results/<scenario>-<planner>-<seed>/)")
     p.add_argument("--no-smooth", action="store_true", help="skip the shortcutting step (re-timing still applies)")
+    p.add_argument("--no-refine", action="store_true",
+                   help="skip the refinement NLP that removes the final tip error (planner.refine)")
     p.add_argument("--no-plots", action="store_true", help="write report.json and trajectory.csv only")
     p.add_argument("--animate", action="store_true", help="also write animation.gif")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a planner setting")
@@ -36,6 +38,11 @@ def summary_lines(report: dict) -> list[str]:
         f"  search {report['search_time_s']:.2f} s ({report['us_per_iteration']:.1f} us/iteration), "
         f"smoothing {report['plan_time_s'] - report['search_time_s']:.2f} s, verification {report['verify_time_s']:.2f} s",
     ]
+    ref = report.get("refinement") or {}
+    if ref.get("enabled"):
+        outcome = "delivered" if report.get("refined") else f"not delivered: {ref.get('reason', '?')}"
+        lines.insert(4, f"  refinement {ref.get('status', '?')}, {ref.get('iterations', 0)} IPOPT iterations, "
+                        f"{ref.get('time_s', 0.0):.2f} s, {outcome}")
     v = report["verification"]
     if v.get("success"):
         lines.append(f"  full-dynamics check: final tip deviation {v['final_tip_deviation_m']:.2e} m, "
@@ -52,7 +59,7 @@ def run_plan(args, repo: Path) -> int:
     if args.set:
         scenario = apply_overrides(scenario, args.set)
     result = plan(scenario, iterations=args.iterations, seed=args.seed, planner=args.planner,
-                  smooth=not args.no_smooth, progress=True)
+                  smooth=not args.no_smooth, refine=not args.no_refine, progress=True)
     s = result.scenario.settings
     out = Path(args.out) if args.out else default_out_dir(repo, result.scenario.name, s.planner, s.seed)
     write_results(result, out, plots=not args.no_plots, animate=args.animate)

@@ -47,7 +47,7 @@ class PlannerSettings:
     gu: float = 1.5               # torque gain (1/s with inertia scaling, else N m s / rad), Eq. 24
     torque_scaling: str = "inertia"   # "inertia": u = Gu H* (θ̇* − θ̇); "none": u = Gu (θ̇* − θ̇) (Eq. 24)
     connect_every: int = 5        # k: every k-th iteration a tree grows toward the other's closest node
-    batch: int = 16               # random-seed extensions per tree evaluated in one compiled call
+    batch: int = 256              # iterations per compiled call (random seeds are drawn per block)
     joint_rate_bound: float = 0.4     # rad/s, velocity bound of random samples
     sat_rate_bound: float = 0.05      # rad/s
     edge_resolution: float = 0.02     # rad: largest joint step between collision-checked states
@@ -58,6 +58,10 @@ class PlannerSettings:
     smooth_sweeps: int = 20           # passes of the shortcutting step
     sample_rate: float = 100.0        # Hz of trajectory.csv
     torque_permutation_level: float = 1.0   # fraction of max torque used by birrt-torque
+    refine_extra_margin: float = 0.003      # m: clearance the refinement keeps beyond the margin (timing spline)
+    refine_screen_distance: float = 0.1     # m: collision pairs farther than this are left out of the NLP
+    refine_max_iterations: int = 200        # IPOPT iterations per refinement round
+    refine_max_points: int = 200            # waypoints the refinement optimises (longer paths are resampled)
 
     def replace(self, **changes) -> "PlannerSettings":
         return dataclasses.replace(self, **changes)
@@ -106,12 +110,16 @@ def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
         raise SpecError(path, "planner.torque_scaling", f"'none' or 'inertia', got {s.torque_scaling!r}")
     positive = ["iterations", "dt", "g1", "gu", "connect_every", "batch", "joint_rate_bound", "sat_rate_bound",
                 "edge_resolution", "pep_angle_step_deg", "pep_starts", "smooth_window", "sample_rate",
-                "torque_permutation_level"]
+                "torque_permutation_level", "refine_screen_distance", "refine_max_iterations"]
     for name in positive:
         if getattr(s, name) <= 0:
             raise SpecError(path, f"planner.{name}", f"a positive value, got {getattr(s, name)!r}")
     if s.smooth_points < 3:
         raise SpecError(path, "planner.smooth_points", f"at least 3, got {s.smooth_points}")
+    if s.refine_max_points < 3:
+        raise SpecError(path, "planner.refine_max_points", f"at least 3, got {s.refine_max_points}")
+    if s.refine_extra_margin < 0:
+        raise SpecError(path, "planner.refine_extra_margin", f"0 or more, got {s.refine_extra_margin!r}")
     if s.smooth_sweeps < 0:
         raise SpecError(path, "planner.smooth_sweeps", f"0 or more, got {s.smooth_sweeps}")
     if s.seed < 0:              # numpy.random.default_rng takes non-negative seeds only

@@ -18,7 +18,8 @@ from planner.collision import CollisionChecker
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO_A = ROOT / "params" / "scenarios" / "scenario_a.toml"
 ITERATIONS, SEED = 2000, 2
-TIMING_KEYS = {"plan_time_s", "search_time_s", "us_per_iteration", "postprocess_time_s", "verify_time_s", "seconds"}
+TIMING_KEYS = {"plan_time_s", "search_time_s", "us_per_iteration", "postprocess_time_s", "verify_time_s", "seconds",
+               "time_s"}
 
 
 @pytest.fixture(scope="module")
