@@ -78,6 +78,12 @@ def _build_parser() -> argparse.ArgumentParser:
     from . import cli_plan
     cli_plan.register(sub, REPO)
 
+    from . import cli_bench
+    cli_bench.register(sub, REPO)
+
+    from . import cli_simulate
+    cli_simulate.register(sub, REPO)
+
     return p
 
 

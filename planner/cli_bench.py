@@ -1,0 +1,121 @@
+"""``spacerrt bench``: the results campaign of the paper's Section 4 (tables, CSV, plots)."""
+from __future__ import annotations
+
+import os
+import shlex
+import time
+from pathlib import Path
+
+__all__ = ["register", "run_bench"]
+
+_DEFAULT_SCENARIOS = ("params/scenarios/scenario_a.toml", "params/scenarios/scenario_b.toml")
+
+
+def register(sub, repo: Path) -> None:
+    p = sub.add_parser(
+        "bench", help="results campaign: planners x scenarios x iterations x runs -> tables.md, results.csv, plots",
+        description="Run the campaign of the paper's Section 4 in parallel workers, resumably (finished runs in "
+                    "OUT/runs/ are skipped), then write OUT/results.csv, OUT/tables.md and OUT/plots/.")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO.toml",
+                   help="scenario files (default: params/scenarios/scenario_a.toml and scenario_b.toml)")
+    p.add_argument("--planners", help="comma-separated (default birrt-pvm,rrt-pvm,birrt-torque)")
+    p.add_argument("--iterations", help="comma-separated iteration counts (default 10000,25000,75000)")
+    p.add_argument("--runs", help="runs per planner, scenario and iteration count (default 20)")
+    p.add_argument("--seed-base", default="1", help="run r = 0, 1, ... uses seed SEED_BASE + r (default 1)")
+    p.add_argument("--workers", help="parallel worker processes (default: the number of cores)")
+    p.add_argument("--out", help="campaign folder, also what a restart resumes "
+                                 "(default results/bench/, or results/bench-quick/ with --quick)")
+    p.add_argument("--quick", action="store_true",
+                   help="a preset of a few minutes: 3 runs, iterations 1000,3000,10000 (explicit options still win)")
+    p.add_argument("--no-verify", action="store_true", help="skip the full-dynamics verification of each run")
+    p.add_argument("--no-refine", action="store_true", help="skip the refinement NLP after smoothing")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a planner setting in every run (recorded; a folder holds one setting set)")
+    p.add_argument("--tables-only", action="store_true",
+                   help="only regenerate results.csv, tables.md and plots from OUT's finished runs")
+    p.add_argument("--no-plots", action="store_true", help="do not write OUT/plots/")
+    p.set_defaults(func=lambda args: run_bench(args, repo))
+
+
+def _user_error(message: str):
+    from .cli import UserError
+    return UserError(message)
+
+
+def _ints(text: str, option: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(v.strip().replace("_", "")) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise _user_error(f"{option}: comma-separated integers expected, got {text!r}") from None
+    if not values:
+        raise _user_error(f"{option}: at least one value expected, got {text!r}")
+    return values
+
+
+def _int(text: str, option: str) -> int:
+    values = _ints(text, option)
+    if len(values) != 1:
+        raise _user_error(f"{option}: one integer expected, got {text!r}")
+    return values[0]
+
+
+def _config(args, repo: Path):
+    from .campaign import (DEFAULT_ITERATIONS, DEFAULT_RUNS, QUICK_ITERATIONS, QUICK_RUNS, CampaignConfig)
+    scenarios = tuple(args.scenarios) or tuple(str(repo / s) for s in _DEFAULT_SCENARIOS)
+    for f in scenarios:
+        if not Path(f).is_file():
+            raise _user_error(f"{f}: scenario file not found")
+    planners = ("birrt-pvm", "rrt-pvm", "birrt-torque") if args.planners is None else tuple(
+        p.strip() for p in args.planners.split(",") if p.strip())
+    iterations = (_ints(args.iterations, "--iterations") if args.iterations is not None
+                  else QUICK_ITERATIONS if args.quick else DEFAULT_ITERATIONS)
+    runs = _int(args.runs, "--runs") if args.runs is not None else QUICK_RUNS if args.quick else DEFAULT_RUNS
+    workers = _int(args.workers, "--workers") if args.workers is not None else (os.cpu_count() or 1)
+    return CampaignConfig(scenario_files=tuple(str(Path(f).resolve()) for f in scenarios), planners=planners,
+                          iterations=iterations, runs=runs, seed_base=_int(args.seed_base, "--seed-base"),
+                          workers=workers, verify=not args.no_verify, refine=not args.no_refine,
+                          overrides=tuple(args.set))
+
+
+def _canonical_command(config, out: Path, args) -> str:
+    """The campaign's command with every option explicit (reproduces it, whatever the defaults)."""
+    words = ["spacerrt", "bench", *config.scenario_files, "--planners", ",".join(config.planners),
+             "--iterations", ",".join(map(str, config.iterations)), "--runs", str(config.runs),
+             "--seed-base", str(config.seed_base), "--workers", str(config.workers), "--out", str(out)]
+    words += ["--no-verify"] if not config.verify else []
+    words += ["--no-refine"] if not config.refine else []
+    for item in config.overrides:
+        words += ["--set", item]
+    words += ["--no-plots"] if args.no_plots else []
+    return shlex.join(words)
+
+
+def run_bench(args, repo: Path) -> int:
+    from .campaign import CampaignError, run_campaign
+    from .tables import write_tables
+    out = Path(args.out) if args.out else repo / "results" / ("bench-quick" if args.quick else "bench")
+    try:
+        if args.tables_only:
+            if not out.is_dir():
+                raise CampaignError(f"--out {out}: no such campaign folder")
+            command = shlex.join(["spacerrt", "bench", "--tables-only", "--out", str(out)]
+                                 + (["--no-plots"] if args.no_plots else []))
+            written = write_tables(out, command=command, plots=not args.no_plots)
+            print(f"bench: {written['reports']} run reports -> {written['tables']}, {written['csv']}"
+                  + (f", {len(written['plots'])} plots in {out / 'plots'}" if written["plots"] else ""))
+            return 0
+        config = _config(args, repo)
+        command = _canonical_command(config, out, args)
+        t0 = time.perf_counter()
+        summary = run_campaign(config, out, command=command)
+        written = write_tables(out, command=command, plots=not args.no_plots)
+    except CampaignError as exc:
+        raise _user_error(str(exc)) from None
+    print(f"bench: {len(summary.computed)} runs computed, {summary.skipped} already present, "
+          f"{len(summary.failed)} failed, in {time.perf_counter() - t0:.1f} s")
+    print(f"bench: {written['reports']} run reports -> {written['tables']}, {written['csv']}"
+          + (f", {len(written['plots'])} plots in {out / 'plots'}" if written["plots"] else ""))
+    if summary.failed:
+        print(f"bench: {len(summary.failed)} runs failed (see above); a restart with the same --out retries them")
+        return 1
+    return 0

@@ -1,0 +1,301 @@
+"""planner.campaign / planner.tables / planner.plots_campaign / spacerrt bench.
+
+Aggregation is checked on hand-made reports with known answers; the campaign machinery (resume,
+results.csv, the command line) on tiny real campaigns of Scenario A (a few hundred iterations,
+no verification, short smoothing)."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from planner import campaign as cp
+from planner import tables
+from planner.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO_A = ROOT / "params" / "scenarios" / "scenario_a.toml"
+TINY = dict(planners=("birrt-pvm", "rrt-pvm"), iterations=(150,), runs=2, workers=1, verify=False, refine=False,
+            overrides=("smooth_sweeps=2",))
+
+
+# --------------------------------------------------------------------------------------------
+# Hand-made reports.
+
+def fake(scenario="scenario-a", planner="birrt-pvm", iterations=1000, seed=1, pos=0.01, ang=0.02, success=True,
+         search=1.0, nodes=100, distance=0.5, **extra) -> dict:
+    r = {"scenario": scenario, "planner": planner, "iterations": iterations, "seed": seed, "success": success,
+         "nodes": nodes, "nodes_per_tree": [nodes // 2, nodes - nodes // 2], "tree_distance": distance,
+         "raw": {"tip_position_error_m": pos, "tip_angle_error_rad": ang, "final_satellite_angle_rad": 0.1},
+         "smoothed": {"tip_position_error_m": pos * 2, "tip_angle_error_rad": ang * 2,
+                      "final_satellite_angle_rad": 0.1},
+         "final": {"tip_position_error_m": pos * 3, "tip_angle_error_rad": ang * 3, "final_satellite_angle_rad": 0.1},
+         "refined": False, "collision_free": True, "min_clearance_m": "inf", "plan_time_s": search + 0.5,
+         "search_time_s": search, "us_per_iteration": search / iterations * 1e6, "postprocess_time_s": 0.5,
+         "verify_time_s": 0.0, "tolerances": {"position_m": 0.05, "angle_rad": 0.0872665},
+         "pep_summary": {"seconds": 0.0}, "settings": {"dt": 0.3, "planner": planner},
+         "bench": {"wall_time_s": search + 1.0}}
+    r.update(extra)
+    return r
+
+
+def test_aggregate_gives_min_mean_max_and_proper_counts():
+    reports = [fake(seed=1, pos=0.01, ang=0.03, success=True, search=1.0, nodes=100, distance=0.2),
+               fake(seed=2, pos=0.04, ang=0.01, success=False, search=3.0, nodes=200, distance=0.4),
+               fake(seed=3, pos=0.07, ang=0.05, success=True, search=2.0, nodes=300, distance=0.9),
+               fake(planner="rrt-pvm", seed=1, pos=0.5, ang=0.5, success=False),
+               fake(iterations=3000, seed=1, pos=0.002, success=True)]
+    cells = tables.aggregate(reports)
+    assert set(cells) == {("scenario-a", "birrt-pvm", 1000), ("scenario-a", "rrt-pvm", 1000),
+                          ("scenario-a", "birrt-pvm", 3000)}
+    c = cells[("scenario-a", "birrt-pvm", 1000)]
+    assert c["runs"] == 3 and c["proper"] == 2
+    assert c["raw_within"] == 2             # 0.07 m is outside the 0.05 m tolerance
+    assert c["nodes_mean"] == pytest.approx(200.0)
+    assert c["tree_distance_mean"] == pytest.approx(0.5)
+    assert (c["position"].min, c["position"].mean, c["position"].max) == pytest.approx((0.01, 0.04, 0.07))
+    assert (c["angle"].min, c["angle"].mean, c["angle"].max) == pytest.approx((0.01, 0.03, 0.05))
+    assert (c["search_time"].min, c["search_time"].mean, c["search_time"].max) == pytest.approx((1.0, 2.0, 3.0))
+    assert c["plan_time_mean"] == pytest.approx(2.5)
+    assert cells[("scenario-a", "rrt-pvm", 1000)]["proper"] == 0
+    assert cells[("scenario-a", "birrt-pvm", 3000)]["position"].mean == pytest.approx(0.002)
+
+
+def test_raw_errors_not_final_ones_fill_the_tables():
+    c = tables.aggregate([fake(pos=0.01, ang=0.02)])[("scenario-a", "birrt-pvm", 1000)]
+    assert c["position"].mean == pytest.approx(0.01)      # final is 0.03 in fake()
+    assert c["angle"].mean == pytest.approx(0.02)
+
+
+def test_performance_ratio_of_pvm_to_torque():
+    reports = [fake(planner="birrt-pvm", seed=s, search=t, iterations=75000) for s, t in ((1, 1.0), (2, 3.0))]
+    reports += [fake(planner="birrt-torque", seed=s, search=t, iterations=75000) for s, t in ((1, 5.0), (2, 3.0))]
+    reports += [fake(planner="rrt-pvm", seed=1, search=0.75, iterations=75000)]
+    perf = tables.performance(reports)
+    row = perf[("scenario-a", 75000)]
+    assert row["pvm_over_torque"] == pytest.approx(0.5)
+    assert row["pvm_faster_pct"] == pytest.approx(50.0)
+    assert row["us_per_iteration"]["birrt-pvm"] == pytest.approx(2.0 / 75000 * 1e6)
+    assert row["us_per_iteration"]["rrt-pvm"] == pytest.approx(10.0)
+    # Without torque-permutation runs there is no ratio.
+    assert tables.performance(reports[:2])[("scenario-a", 75000)]["pvm_over_torque"] is None
+    md = tables.render_markdown(reports)
+    line = next(l for l in md.splitlines() if l.startswith("| Scenario A | 75,000 |"))
+    assert "0.500" in line and "50.00 %" in line and "52.46 %" in line      # ours and the paper's
+
+
+def test_pipeline_reads_refinement_keys_when_present():
+    reports = [fake(seed=1, pos=0.1, ang=0.2), fake(seed=2, pos=0.01, ang=0.02, refined=True,
+                                                    refinement={"time_s": 4.0})]
+    del reports[0]["refined"]                       # an older report without the key
+    row = tables.pipeline(reports)[("scenario-a", "birrt-pvm", 1000)]
+    assert row["raw_position_mean"] == pytest.approx(0.055)
+    assert row["smoothed_position_mean"] == pytest.approx(0.11)
+    assert row["final_angle_mean"] == pytest.approx(0.33)
+    assert row["refined"] == 1
+    assert row["refinement_time_mean"] == pytest.approx(4.0)
+    assert row["raw_within"] == 1                   # 0.01 m / 0.02 rad inside 0.05 m / 5 deg; 0.1 m is not
+    assert math.isnan(tables.pipeline([fake()])[("scenario-a", "birrt-pvm", 1000)]["refinement_time_mean"])
+
+
+def test_paper_table_layout_and_reference_figures():
+    reports = [fake(seed=s, iterations=n, pos=0.01 * s) for s in (1, 2) for n in (10000, 75000)]
+    reports += [fake(planner="rrt-pvm", seed=1, iterations=75000, pos=0.2)]
+    md = tables.render_markdown(reports)
+    assert "### BiRRT PVM (paper Table III)" in md and "### RRT PVM (paper Table V)" in md
+    assert "(paper Table VI)" in md
+    row = next(l for l in md.splitlines() if l.startswith("| 10,000 |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[3:6] == ["0.0100", "0.0150", "0.0200"]      # tip position error min / mean / max
+    assert cells[-2:] == ["2/2", "2/2"]                       # raw within tolerances, proper
+    summary = next(l for l in md.splitlines() if l.startswith("| BiRRT PVM |"))
+    assert "0.0172" in summary and "0.0248" in summary       # the paper's figures beside ours
+    assert "| RRT PVM |" in md and "0.0460" in md
+
+
+def test_estimate_recovers_a_power_law():
+    reports = [fake(planner="birrt-pvm", iterations=n, search=1e-5 * n ** 1.2, seed=1) for n in (1000, 3000)]
+    est = tables.estimate_campaign(reports, iterations=(10000,), runs=2, workers=2)
+    e = est["pairs"][("scenario-a", "birrt-pvm")]
+    assert e["exponent"] == pytest.approx(1.2)
+    assert e["overhead_s"] == pytest.approx(1.0)
+    assert e["run_s"][10000] == pytest.approx(1e-5 * 10000 ** 1.2 + 1.0)
+    assert est["wall_seconds"] == pytest.approx(est["cpu_seconds"] / 2) == pytest.approx(e["run_s"][10000])
+
+
+def test_flatten_uses_dotted_keys_and_json_lists():
+    flat = tables.flatten({"a": 1, "b": {"c": 2.5, "d": {"e": "x"}}, "f": [1, 2], "g": {}, "h": None})
+    assert flat == {"a": 1, "b.c": 2.5, "b.d.e": "x", "f": "[1, 2]", "g": "{}", "h": None}
+
+
+def test_grid_and_bad_configs():
+    config = cp.CampaignConfig((str(SCENARIO_A),), planners=("rrt-pvm",), iterations=(10, 20), runs=3, seed_base=5)
+    grid = cp.run_grid(config, cp.load_scenarios(config))
+    assert [(s.iterations, s.seed) for s in grid] == [(10, 5), (10, 6), (10, 7), (20, 5), (20, 6), (20, 7)]
+    assert cp.run_path(Path("o"), grid[0]) == Path("o/runs/scenario-a/rrt-pvm/10/seed-5.json")
+    for bad in (dict(planners=("rrt",)), dict(iterations=(0,)), dict(runs=0), dict(workers=0), dict(seed_base=-1),
+                dict(planners=()), dict(iterations=(10, 10))):
+        with pytest.raises(cp.CampaignError):
+            cp.CampaignConfig((str(SCENARIO_A),), **bad).check()
+
+
+# --------------------------------------------------------------------------------------------
+# A tiny real campaign, shared by the tests below.
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "campaign"
+    config = cp.CampaignConfig((str(SCENARIO_A),), **TINY)
+    summary = cp.run_campaign(config, out, command="test", progress=False, log=lambda *_: None)
+    return config, out, summary
+
+
+def test_campaign_writes_one_report_per_run(tiny):
+    config, out, summary = tiny
+    assert summary.total == 4 and summary.skipped == 0 and len(summary.computed) == 4 and not summary.failed
+    files = cp.finished_runs(out)
+    assert [f.relative_to(out).as_posix() for f in files] == [
+        f"runs/scenario-a/{p}/150/seed-{s}.json" for p in ("birrt-pvm", "rrt-pvm") for s in (1, 2)]
+    for f in files:
+        r = json.loads(f.read_text())
+        p, it, seed = f.parts[-3], int(f.parts[-2]), int(f.stem.split("-")[1])
+        assert (r["planner"], r["iterations"], r["seed"], r["scenario"]) == (p, it, seed, "scenario-a")
+        assert r["bench"]["verify"] is False and r["settings"]["smooth_sweeps"] == 2
+        assert r["verification"]["message"] == "skipped" and not r["refined"]
+        assert r["smoothing"]["enabled"] is True
+        assert r["nodes"] > 1 and "raw" in r and "final" in r
+    manifest = json.loads((out / "campaign.json").read_text())
+    assert manifest["fingerprint"]["overrides"] == ["smooth_sweeps=2"]
+    assert manifest["sessions"][-1]["status"] == "complete" and manifest["sessions"][-1]["computed"] == 4
+
+
+def test_interrupted_campaign_resumes_only_the_missing_run(tiny, tmp_path):
+    config, out0, _ = tiny
+    out = tmp_path / "copy"
+    import shutil
+    shutil.copytree(out0, out)
+    files = cp.finished_runs(out)
+    before = {f: f.stat().st_mtime_ns for f in files}
+    victim = out / "runs/scenario-a/birrt-pvm/150/seed-2.json"
+    old = json.loads(victim.read_text())
+    victim.unlink()
+    # A half-written file of a killed campaign is not taken for a finished run.
+    (victim.parent / ".seed-2.json.999.tmp").write_text("{")
+    summary = cp.run_campaign(config, out, command="test", progress=False, log=lambda *_: None)
+    assert [(s.planner, s.iterations, s.seed) for s in summary.computed] == [("birrt-pvm", 150, 2)]
+    assert summary.skipped == 3
+    for f, mtime in before.items():
+        if f != victim:
+            assert f.stat().st_mtime_ns == mtime, f"{f} was rewritten"
+    new = json.loads(victim.read_text())
+    for key in ("nodes", "tree_distance", "raw", "final", "success"):     # same seed, same result
+        assert new[key] == old[key], key
+    assert not list(out.glob("runs/**/.seed-*.tmp"))
+    assert len(json.loads((out / "campaign.json").read_text())["sessions"]) == 2
+    # Nothing left to do: a third session computes nothing.
+    again = cp.run_campaign(config, out, command="test", progress=False, log=lambda *_: None)
+    assert again.computed == [] and again.skipped == 4
+
+
+def test_results_csv_has_one_row_per_run_with_flattened_fields(tiny):
+    _, out, _ = tiny
+    written = tables.write_tables(out, command="test", plots=False)
+    with open(written["csv"], newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    reports = tables.load_reports(out)
+    assert len(rows) == len(reports) == 4
+    for row, r in zip(rows, reports):
+        assert (row["planner"], int(row["seed"])) == (r["planner"], r["seed"])
+        assert float(row["raw.tip_position_error_m"]) == r["raw"]["tip_position_error_m"]
+        assert float(row["final.tip_angle_error_rad"]) == r["final"]["tip_angle_error_rad"]
+        assert float(row["settings.dt"]) == r["settings"]["dt"]
+        assert json.loads(row["nodes_per_tree"]) == r["nodes_per_tree"]
+        assert row["bench.verify"] == "False"
+        assert set(row) >= set(tables.flatten(r))
+    md = written["tables"].read_text()
+    assert "### BiRRT PVM (paper Table III)" in md and "### RRT PVM (paper Table V)" in md
+    assert "`test`" in md and "git commit" in md and "CPUs" in md
+
+
+def test_a_changed_setting_is_refused_and_nothing_is_written(tiny):
+    config, out, _ = tiny
+    before = {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()}
+    import dataclasses
+    other = dataclasses.replace(config, overrides=("smooth_sweeps=3",))
+    with pytest.raises(cp.CampaignError, match="smooth_sweeps=2"):
+        cp.run_campaign(other, out, command="test", progress=False, log=lambda *_: None)
+    with pytest.raises(cp.CampaignError, match="refine"):
+        cp.run_campaign(dataclasses.replace(config, refine=True), out, command="test", progress=False,
+                        log=lambda *_: None)
+    assert {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()} == before
+
+
+def test_a_failing_run_is_reported_and_left_for_a_restart(tmp_path, monkeypatch):
+    def runner_call(self, spec):
+        if spec.seed == 2:
+            raise RuntimeError("boom")
+        return fake(planner=spec.planner, iterations=spec.iterations, seed=spec.seed)
+
+    monkeypatch.setattr(cp.Runner, "__call__", runner_call)
+    config = cp.CampaignConfig((str(SCENARIO_A),), planners=("rrt-pvm",), iterations=(10,), runs=3, workers=1)
+    messages = []
+    summary = cp.run_campaign(config, tmp_path / "c", progress=False, log=messages.append)
+    assert [s.seed for s in summary.computed] == [1, 3]
+    assert [s.seed for s, _ in summary.failed] == [2] and "boom" in summary.failed[0][1]
+    assert any("FAILED" in m for m in messages)
+    assert not (tmp_path / "c/runs/scenario-a/rrt-pvm/10/seed-2.json").exists()
+    assert json.loads((tmp_path / "c/campaign.json").read_text())["sessions"][-1]["status"] == "failed runs"
+
+
+# --------------------------------------------------------------------------------------------
+# The command line.
+
+def test_cli_bench_in_worker_processes_then_tables_only(tmp_path, capsys):
+    out = tmp_path / "cli"
+    code = main(["bench", str(SCENARIO_A), "--planners", "rrt-pvm", "--iterations", "120", "--runs", "2",
+                 "--workers", "2", "--no-verify", "--no-refine", "--set", "smooth_sweeps=1", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "2 runs computed" in text
+    reports = tables.load_reports(out)
+    assert len({r["bench"]["pid"] for r in reports}) >= 1 and all(r["planner"] == "rrt-pvm" for r in reports)
+    md = (out / "tables.md").read_text()
+    assert "--iterations 120 --runs 2 --seed-base 1 --workers 2" in md and "--no-refine" in md
+    assert sorted(p.name for p in (out / "plots").iterdir()) == ["errors-scenario-a.png", "iterations-scenario-a.png"]
+    (out / "tables.md").unlink()
+    (out / "results.csv").unlink()
+    assert main(["bench", "--tables-only", "--out", str(out), "--no-plots"]) == 0
+    assert (out / "tables.md").is_file() and (out / "results.csv").is_file()
+    assert "--tables-only" in (out / "tables.md").read_text()
+
+
+BAD = {
+    "unknown planner": (["--planners", "birrt-pvm,rrt"], "unknown planner 'rrt'"),
+    "zero iterations": (["--iterations", "1000,0"], "--iterations"),
+    "not a number": (["--iterations", "ten"], "--iterations"),
+    "zero runs": (["--runs", "0"], "--runs"),
+    "zero workers": (["--workers", "0"], "--workers"),
+    "missing scenario": (["no/such/scenario.toml"], "scenario file not found"),
+    "bad override": (["--set", "dt=-1"], "planner.dt"),
+}
+
+
+@pytest.mark.parametrize("case", BAD, ids=list(BAD))
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, case):
+    extra, fragment = BAD[case]
+    out = tmp_path / "never"
+    args = ["bench", *([] if case == "missing scenario" else [str(SCENARIO_A)]), *extra, "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("spacerrt: error: ") and fragment in err, err
+    assert not out.exists()
+
+
+def test_tables_only_without_runs_exits_2(tmp_path, capsys):
+    assert main(["bench", "--tables-only", "--out", str(tmp_path / "none")]) == 2
+    (tmp_path / "empty").mkdir()
+    assert main(["bench", "--tables-only", "--out", str(tmp_path / "empty")]) == 2
+    assert "no finished runs" in capsys.readouterr().err
