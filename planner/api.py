@@ -261,7 +261,10 @@ def _smooth(model, scenario, validator, com, points):
         return True
 
     s = scenario.settings
-    return shortcut(points, s.smooth_window, s.smooth_sweeps, acceptable)
+    # A path resampled more densely than smooth_points (see _resample_collision_free) gets a
+    # proportionally wider window: the same shortcuts in path length, at the same number of checks.
+    window = max(s.smooth_window, s.smooth_window * len(points) // s.smooth_points)
+    return shortcut(points, window, s.smooth_sweeps, acceptable)
 
 
 def _progress_bar(total: int, name: str, planner: str):
