@@ -14,8 +14,6 @@ import dataclasses
 import json
 import math
 import os
-import shutil
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -359,13 +357,9 @@ def _disturbance_text(o: SimulationOptions) -> str:
 
 def write_simulation(out_dir: Path, report: dict, context, planned, results, plots: bool) -> Path:
     """Everything into a temporary sibling of ``out_dir``, renamed into place when complete."""
-    from .output import _jsonable
+    from .output import _jsonable, atomic_folder
 
-    out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
-    tmp.chmod(0o755)
-    try:
+    with atomic_folder(out_dir) as tmp:
         (tmp / "simulation.json").write_text(json.dumps(_jsonable(report), indent=2) + "\n")
         _runs_csv(report["per_run"], tmp / "runs.csv")
         (tmp / "table.md").write_text(_table_md(report))
@@ -373,13 +367,7 @@ def write_simulation(out_dir: Path, report: dict, context, planned, results, plo
             from .plots_testbed import write_testbed_plots
             write_testbed_plots(context, planned, results, tmp, title=f"{report['scenario']} · "
                                 f"{report['runs']} test-bed runs · seed {report['seed']}")
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir
+    return Path(out_dir)
 
 
 def run_simulate(args, repo: Path) -> int:
