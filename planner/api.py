@@ -183,6 +183,9 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "collision_free": bool(collision_free),
         "search_margin_m": float(search_reference.margin),
         "min_clearance_m": clearance,
+        # The timing (a spline over the scenario's duration) does not know the torque limits:
+        # the largest |u| / max_torque along the delivered trajectory says whether it keeps them.
+        "max_torque_fraction": _max_torque_fraction(model, traj),
         "plan_time_s": t_smooth - t_start,
         "search_time_s": t_search - t_start,
         "us_per_iteration": (t_search - t_start) / max(1, s.iterations) * 1e6,
@@ -198,6 +201,11 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     }
     return PlanResult(scenario=scenario, report=report, search=search, peps=peps, raw_path=raw,
                       smoothed_q=points, trajectory=traj, model=model, unrefined_q=unrefined)
+
+
+def _max_torque_fraction(model, traj) -> float:
+    limits = np.array([link.max_torque for link in model.robot.links])
+    return float((np.abs(traj.torque) / limits).max())
 
 
 def _start_slack(model, scenario, start_q, com, most: float, steps: int = 12) -> float:

@@ -34,7 +34,8 @@ def summary_lines(report: dict) -> list[str]:
         f"  (satellite {math.degrees(r['final_satellite_angle_rad']):6.2f} deg)",
         f"  final tip error {f['tip_position_error_m'] * 1000:8.2f} mm {math.degrees(f['tip_angle_error_rad']):7.3f} deg"
         f"  (satellite {math.degrees(f['final_satellite_angle_rad']):6.2f} deg)",
-        f"  collision-free {report['collision_free']}, min clearance {report['min_clearance_m']:.4f} m",
+        f"  collision-free {report['collision_free']}, min clearance {report['min_clearance_m']:.4f} m, "
+        f"largest torque {report['max_torque_fraction']:.2f} x the limit",
         f"  search {report['search_time_s']:.2f} s ({report['us_per_iteration']:.1f} us/iteration), "
         f"smoothing {report['plan_time_s'] - report['search_time_s']:.2f} s, verification {report['verify_time_s']:.2f} s",
     ]

@@ -203,3 +203,11 @@ def test_verification_on_full_dynamics(result):
     assert math.hypot(*(end[:2] - result.trajectory.tip[-1, :2])) < 1e-5
     assert v["final_tip_deviation_m"] < 1e-5
     assert abs(end[2] - result.trajectory.tip[-1, 2]) < 1e-5
+
+
+def test_report_gives_the_largest_torque_relative_to_the_limits(result):
+    """max_torque_fraction is max |u_i| / max_torque_i over the delivered trajectory's torques."""
+    limits = np.array([link.max_torque for link in result.model.robot.links])
+    expected = np.abs(result.trajectory.torque / limits).max()
+    assert result.report["max_torque_fraction"] == pytest.approx(expected, rel=1e-12)
+    assert 0 < result.report["max_torque_fraction"] < np.inf
