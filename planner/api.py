@@ -22,7 +22,7 @@ from .model import Model, load_model
 from .pep import find_peps
 from .refine import refine_path
 from .scenario import Scenario, load_scenario, with_settings
-from .smooth import cosine_resample, shortcut
+from .smooth import cosine_resample, round_corners, shortcut
 from .trajectory import Trajectory, time_parametrise
 from .validity import CompiledChecker
 from .verify import simulate_full
@@ -120,7 +120,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     raw, connection = choose_connection(model, search, search_validator, com, scenario.goal)
     raw_err = tip_errors(model, com, raw.sat_angle[-1], raw.q[-1], scenario.goal)
     resampled = _resample_collision_free(model, scenario, search_validator, validator, com, raw.q, s.smooth_points)
-    points, moves = resampled, 0
+    points, moves, rounding, rounded_err = resampled, 0, 0, None
     if smooth and s.smooth_sweeps > 0:
         # Shortcut against obstacles inflated a little more than the margin: the timing spline
         # passes within millimetres of the straight segments that the shortcutting checks.
@@ -136,7 +136,15 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     # the first whose timed trajectory is collision-free is delivered (else the last).
     candidates = [(points, False)] + ([(resampled, False)] if moves else [])
     if refine:
-        refined = refine_path(model, scenario, points, scenario.start.sat_angle, com)
+        # Shortcutting leaves corners that the timing turns into torque spikes; rounded here, as
+        # the refinement then restores the final pose (if it is not delivered, neither is this).
+        to_refine = points
+        if moves:
+            to_refine, rounding = _round_corners(model, scenario, search_validator, points)
+            if rounding:
+                sat_r = satellite_angles(model, scenario.start.sat_angle, to_refine)
+                rounded_err = tip_errors(model, com, sat_r[-1], to_refine[-1], scenario.goal)
+        refined = refine_path(model, scenario, to_refine, scenario.start.sat_angle, com)
         refinement = {"enabled": True, **refined.report}
         if refined.delivered:
             candidates.insert(0, (refined.q, True))
@@ -179,7 +187,9 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "final": final_err,
         "refined": is_refined,
         "refinement": refinement,
-        "smoothing": {"enabled": bool(smooth), "accepted_moves": int(moves), "points": int(len(resampled))},
+        "smoothing": {"enabled": bool(smooth), "accepted_moves": int(moves), "points": int(len(resampled)),
+                      "rounding_sweeps": int(rounding), "rounded": rounded_err,
+                      "rounding_delivered": bool(rounding and is_refined)},
         "collision_free": bool(collision_free),
         "search_margin_m": float(search_reference.margin),
         "min_clearance_m": clearance,
@@ -273,6 +283,21 @@ def _smooth(model, scenario, validator, com, points):
     # proportionally wider window: the same shortcuts in path length, at the same number of checks.
     window = max(s.smooth_window, s.smooth_window * len(points) // s.smooth_points)
     return shortcut(points, window, s.smooth_sweeps, acceptable)
+
+
+def _round_corners(model, scenario, validator, points):
+    """Corner rounding of the shortcut path (planner.smooth.round_corners) ahead of the
+    refinement, which restores the final tip pose and satellite range it changes; collision-
+    freedom is all it has to keep (checked at the planning margin, as the search was)."""
+    sat0 = scenario.start.sat_angle
+
+    def segments_ok(candidate):
+        configs = np.column_stack([satellite_angles(model, sat0, candidate), candidate])
+        first = validator.checker.valid_config_rows(model, configs[:1], validator.com)[0]
+        return validator(configs[:-1], configs[1:, None, :]) & first
+
+    return round_corners(points, scenario.settings.smooth_rounding_sweeps, segments_ok,
+                         lambda q: cosine_resample(q, len(q)))
 
 
 def _progress_bar(total: int, name: str, planner: str):

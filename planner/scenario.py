@@ -56,6 +56,7 @@ class PlannerSettings:
     smooth_points: int = 200          # n_p, cosine-spaced points of the resampled path
     smooth_window: int = 10           # z of the shortcutting step
     smooth_sweeps: int = 20           # passes of the shortcutting step
+    smooth_rounding_sweeps: int = 20  # Laplacian corner-rounding sweeps after shortcutting (0: none)
     sample_rate: float = 100.0        # Hz of trajectory.csv
     torque_permutation_level: float = 1.0   # fraction of max torque used by birrt-torque
     refine_extra_margin: float = 0.003      # m: clearance the refinement keeps beyond the margin (timing spline)
@@ -120,6 +121,8 @@ def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
         raise SpecError(path, "planner.refine_max_points", f"at least 3, got {s.refine_max_points}")
     if s.refine_extra_margin < 0:
         raise SpecError(path, "planner.refine_extra_margin", f"0 or more, got {s.refine_extra_margin!r}")
+    if s.smooth_rounding_sweeps < 0:
+        raise SpecError(path, "planner.smooth_rounding_sweeps", f"0 or more, got {s.smooth_rounding_sweeps}")
     if s.smooth_sweeps < 0:
         raise SpecError(path, "planner.smooth_sweeps", f"0 or more, got {s.smooth_sweeps}")
     if s.seed < 0:              # numpy.random.default_rng takes non-negative seeds only

@@ -95,7 +95,9 @@ def test_plan_delivers_the_refined_path(run_a):
     assert ref["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert ref["iterations"] > 0 and 0 < ref["time_s"]
     # The fixture has something to remove: the smoothed path ends millimetres off the goal or more.
-    assert ref["before"] == r["smoothed"] and ref["before"]["tip_position_error_m"] > 2 * POSITION_TARGET
+    # Its input is the smoothed path, corner-rounded where that was possible.
+    entered = r["smoothing"]["rounded"] or r["smoothed"]
+    assert ref["before"] == entered and ref["before"]["tip_position_error_m"] > 2 * POSITION_TARGET
     assert ref["after"]["tip_position_error_m"] <= POSITION_TARGET
     assert ref["after"]["tip_angle_error_rad"] <= ANGLE_TARGET
     # The delivered (timed) trajectory: final errors within the targets, collision-free.
