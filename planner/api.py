@@ -23,7 +23,7 @@ from .pep import find_peps
 from .refine import refine_path
 from .scenario import Scenario, load_scenario, with_settings
 from .smooth import cosine_resample, round_corners, shortcut
-from .trajectory import Trajectory, time_parametrise
+from .trajectory import Trajectory, time_parametrise, torque_limited_knots
 from .validity import CompiledChecker
 from .verify import simulate_full
 
@@ -151,7 +151,9 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     else:
         refinement = {"enabled": False, "delivered": False, "reason": "disabled"}
     for points, is_refined in candidates:
-        traj = time_parametrise(model, com, scenario.start.sat_angle, points, scenario.duration, s.sample_rate)
+        # Knot times that keep the torque limits where the duration allows (uniform if they are kept).
+        _, traj, timing = torque_limited_knots(model, com, scenario.start.sat_angle, points, scenario.duration,
+                                               s.sample_rate)
         collision_free = validator.valid_path(traj.configs)
         if collision_free:
             break
@@ -193,9 +195,10 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "collision_free": bool(collision_free),
         "search_margin_m": float(search_reference.margin),
         "min_clearance_m": clearance,
-        # The timing (a spline over the scenario's duration) does not know the torque limits:
-        # the largest |u| / max_torque along the delivered trajectory says whether it keeps them.
+        # The largest |u| / max_torque along the delivered trajectory: the knot times are spread to
+        # keep the limits, but a fixed duration cannot always.
         "max_torque_fraction": _max_torque_fraction(model, traj),
+        "timing": {"torque_limited_rounds": len(timing), "max_torque_fraction_uniform": timing[0]},
         "plan_time_s": t_smooth - t_start,
         "search_time_s": t_search - t_start,
         "us_per_iteration": (t_search - t_start) / max(1, s.iterations) * 1e6,
