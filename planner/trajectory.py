@@ -88,13 +88,16 @@ def torque_limited_knots(model: Model, com, sat0: float, points: np.ndarray, dur
         history.append(float(ratio.max()))
         if best is None or history[-1] < best[2]:
             best = (knots, traj, history[-1])
-        if history[-1] <= target:
+        if history[-1] <= target or not np.isfinite(history[-1]):
             break
         interval = np.clip(np.searchsorted(knots, traj.t, side="right") - 1, 0, len(knots) - 2)
         peak = np.ones(len(knots) - 1)
         np.maximum.at(peak, interval, ratio / target)
         peak = np.maximum.reduce([peak, np.r_[peak[1:], 1.0], np.r_[1.0, peak[:-1]]])
-        steps = np.diff(knots) * np.sqrt(peak)
+        # At most 4x per round, so the rest of the path is never squeezed to nothing at once.
+        steps = np.diff(knots) * np.minimum(np.sqrt(peak), 4.0)
         knots = np.concatenate([[0.0], np.cumsum(steps)]) * (duration / steps.sum())
+        if not np.all(np.diff(knots) > 0):
+            break
         knots[-1] = duration
     return best[0], best[1], history
