@@ -295,9 +295,9 @@ def _round_corners(model, scenario, validator, points):
     sat0 = scenario.start.sat_angle
 
     def segments_ok(candidate):
+        # The start (fixed) is valid at the planning margin by construction (_start_slack).
         configs = np.column_stack([satellite_angles(model, sat0, candidate), candidate])
-        first = validator.checker.valid_config_rows(model, configs[:1], validator.com)[0]
-        return validator(configs[:-1], configs[1:, None, :]) & first
+        return validator(configs[:-1], configs[1:, None, :])
 
     return round_corners(points, scenario.settings.smooth_rounding_sweeps, segments_ok,
                          lambda q: cosine_resample(q, len(q)))

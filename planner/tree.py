@@ -21,7 +21,9 @@ class Tree:
         self.edges = np.empty((cap, substeps, space.dim))
         self.torques = np.zeros((cap, space.n))
         self.count = 0
-        self.nn = NeighbourForest(space.dim, cap)
+        # Sized for the roots and grown on demand: the compiled search keeps its own k-d trees, so
+        # this forest is only filled if Python asks for nearest nodes.
+        self.nn = NeighbourForest(space.dim, len(roots))
         self.add(roots, np.full(len(roots), -1), np.repeat(roots[:, None, :], substeps, axis=1),
                  np.zeros((len(roots), space.n)))
         self.roots = len(roots)
