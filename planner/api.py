@@ -49,6 +49,7 @@ class PlanResult:
     trajectory: Trajectory
     model: Model
     unrefined_q: np.ndarray | None = None   # the smoothed points before refinement
+    refinement_input_q: np.ndarray | None = None   # what the refinement started from (corners rounded)
 
     @property
     def success(self) -> bool:
@@ -131,7 +132,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     t_smooth = time.perf_counter()
     sat_pts = satellite_angles(model, scenario.start.sat_angle, points)
     smooth_err = tip_errors(model, com, sat_pts[-1], points[-1], scenario.goal)
-    unrefined = points
+    unrefined, refinement_input = points, None
     # Candidates in order of preference: the refined path, the smoothed one, the unshortcut one;
     # the first whose timed trajectory is collision-free is delivered (else the last).
     candidates = [(points, False)] + ([(resampled, False)] if moves else [])
@@ -144,6 +145,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
             if rounding:
                 sat_r = satellite_angles(model, scenario.start.sat_angle, to_refine)
                 rounded_err = tip_errors(model, com, sat_r[-1], to_refine[-1], scenario.goal)
+        refinement_input = to_refine
         refined = refine_path(model, scenario, to_refine, scenario.start.sat_angle, com)
         refinement = {"enabled": True, **refined.report}
         if refined.delivered:
@@ -206,6 +208,8 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "verify_time_s": t_verify - t_done,
         "extension_attempts": search.stats["attempts"],
         "extensions_rejected": search.stats["rejected"],
+        "connections_repeated": search.stats["repeated_connections"],   # skipped: exact repeats
+        "connections_stalled": search.stats["stalled_connections"],     # dropped: too little progress
         "verification": verification,
         "tolerances": {"position_m": scenario.goal.position_tolerance, "angle_rad": scenario.goal.angle_tolerance},
         "duration_s": scenario.duration,
@@ -213,7 +217,8 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         "settings": {k: getattr(s, k) for k in s.__dataclass_fields__},
     }
     return PlanResult(scenario=scenario, report=report, search=search, peps=peps, raw_path=raw,
-                      smoothed_q=points, trajectory=traj, model=model, unrefined_q=unrefined)
+                      smoothed_q=points, trajectory=traj, model=model, unrefined_q=unrefined,
+                      refinement_input_q=refinement_input)
 
 
 def _max_torque_fraction(model, traj) -> float:

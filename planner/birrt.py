@@ -49,11 +49,13 @@ def _setup(model: Model, scenario: Scenario, checker, com, iterations: int | Non
 
 def sample_blocks(space: StateSpace, rng: np.random.Generator, iterations: int, block: int, connect_every: int):
     """The main loop's iterations in blocks: (first, count, seeds of tree 1, seeds of tree 2), one
-    random seed per tree for each iteration that is not a connection iteration (every k-th)."""
+    random seed per tree for each iteration that is not a connection iteration (every k-th).
+    Drawn in iteration order, tree 1's seed first: the same seeds whatever the block size."""
     for first in range(0, iterations, block):
         it = np.arange(first, min(first + block, iterations))
         m = int(((it + 1) % connect_every != 0).sum())
-        yield first, len(it), space.sample(rng, m), space.sample(rng, m)
+        seeds = space.sample(rng, 2 * m).reshape(m, 2, space.dim)
+        yield first, len(it), seeds[:, 0], seeds[:, 1]
 
 
 def start_birrt(model: Model, scenario: Scenario, checker, com, peps, iterations: int | None):
@@ -75,7 +77,8 @@ def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com:
     iterations, space, trees, _, pair, best = start_birrt(model, scenario, checker, com, peps, iterations)
     combos = TorquePermutationExtender(model, s, space, +1).combos if extension == "torque" else None
     kernel = SearchKernel(model, checker, com, trees, scale=space.scale, resolution=s.edge_resolution,
-                          connect_every=s.connect_every, dt=s.dt, pair=pair, best=best, combos=combos,
+                          connect_every=s.connect_every, min_progress=s.connect_min_progress, dt=s.dt,
+                          pair=pair, best=best, combos=combos,
                           gains=[PVMExtender(model, s, d).gains for d in (+1, -1)])
     for first, count, seeds0, seeds1 in sample_blocks(space, rng, iterations, s.batch, s.connect_every):
         kernel.run(first, count, seeds0, seeds1)
@@ -111,7 +114,8 @@ def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: n
     iterations, space, tree, _, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
     best = float(cartesian_distance(tree.nodes[:1])[0])
     kernel = SearchKernel(model, checker, com, [tree], scale=space.scale, resolution=s.edge_resolution,
-                          connect_every=s.connect_every, dt=s.dt, pair=(0, -1), best=best, combos=None,
+                          connect_every=s.connect_every, min_progress=0.0, dt=s.dt, pair=(0, -1), best=best,
+                          combos=None,
                           gains=[PVMExtender(model, s, +1).gains])
     goal = np.r_[scenario.goal.tip_position, scenario.goal.tip_angle, RRT_XI]
     for first in range(0, iterations, s.batch):

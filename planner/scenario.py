@@ -47,7 +47,8 @@ class PlannerSettings:
     gu: float = 1.5               # torque gain (1/s with inertia scaling, else N m s / rad), Eq. 24
     torque_scaling: str = "inertia"   # "inertia": u = Gu H* (θ̇* − θ̇); "none": u = Gu (θ̇* − θ̇) (Eq. 24)
     connect_every: int = 5        # k: every k-th iteration a tree grows toward the other's closest node
-    batch: int = 256              # iterations per compiled call (random seeds are drawn per block)
+    connect_min_progress: float = 1e-3  # such a step's node is dropped unless it gets this fraction closer
+    batch: int = 2048             # iterations per compiled call (and progress update); seeds do not depend on it
     joint_rate_bound: float = 0.4     # rad/s, velocity bound of random samples
     sat_rate_bound: float = 0.05      # rad/s
     edge_resolution: float = 0.02     # rad: largest joint step between collision-checked states
@@ -115,6 +116,8 @@ def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
     for name in positive:
         if getattr(s, name) <= 0:
             raise SpecError(path, f"planner.{name}", f"a positive value, got {getattr(s, name)!r}")
+    if not 0 <= s.connect_min_progress < 1:
+        raise SpecError(path, "planner.connect_min_progress", f"a fraction in [0, 1), got {s.connect_min_progress!r}")
     if s.smooth_points < 3:
         raise SpecError(path, "planner.smooth_points", f"at least 3, got {s.smooth_points}")
     if s.refine_max_points < 3:

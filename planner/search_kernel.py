@@ -27,18 +27,19 @@ def _addr(a: np.ndarray) -> int:
 def _structs(dim: int):
     class CTree(ctypes.Structure):
         _fields_ = [("count", _ll), ("capacity", _ll), ("nodes", _p), ("parent", _p), ("edges", _p),
-                    ("torques", _p), ("scaled", _p), ("points", _p), ("perm", _p),
-                    ("kd", _p), ("kd_capacity", _ll), ("scaled_count", _ll), ("major_count", _ll), ("indexed", _ll),
-                    ("root", _ll), ("minor_root", _ll), ("kd_used", _ll),
+                    ("torques", _p), ("scaled", _p), ("order", _p), ("points", _p), ("perm", _p),
+                    ("block_capacity", _ll), ("kd", _p), ("kd_capacity", _ll), ("indexed", _ll),
+                    ("rebuild_at", _ll), ("root", _ll), ("kd_used", _ll), ("blocks_used", _ll),
                     ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl)]
 
     class CParams(ctypes.Structure):
         _fields_ = [("scale", _dbl * dim), ("resolution", _dbl), ("com", _dbl * 2), ("limits", _p),
                     ("obstacles", _p), ("n_obst", _ll), ("sat_half", _dbl * 2), ("connect_every", _ll),
-                    ("extension", _ll), ("combos", _p), ("n_combos", _ll)]
+                    ("min_progress", _dbl), ("extension", _ll), ("combos", _p), ("n_combos", _ll)]
 
     class CState(ctypes.Structure):
-        _fields_ = [("pair", _ll * 2), ("best", _dbl), ("attempts", _ll), ("rejected", _ll), ("repeats", _ll)]
+        _fields_ = [("pair", _ll * 2), ("best", _dbl), ("attempts", _ll), ("rejected", _ll), ("repeats", _ll),
+                    ("stalled", _ll)]
 
     return CTree, CParams, CState
 
@@ -46,21 +47,26 @@ def _structs(dim: int):
 class _KernelTree:
     """A Tree as the kernel sees it: its arrays plus the k-d tree arrays."""
 
-    def __init__(self, struct_type, tree: Tree, gains: np.ndarray, dt: float):
+    def __init__(self, struct_type, sizes, tree: Tree, gains: np.ndarray, dt: float):
         cap = len(tree.nodes)
         self.tree = tree
         for arr in (tree.nodes, tree.parent, tree.edges, tree.torques):
             assert arr.flags.c_contiguous
+        dim = tree.nodes.shape[1]
         self.scaled = np.empty_like(tree.nodes)
-        self.points = np.empty_like(tree.nodes)
-        self.perm = np.empty(cap, dtype=np.int64)
-        # struct sr_kd_node: lo, hi, left, right, axis (int64), split and a bounding box (double).
-        self.kd = np.empty((cap // 2 + 32, 6 + 2 * tree.nodes.shape[1]))
+        self.order = np.empty(cap, dtype=np.int64)
+        blocks, block_rows, kd_nodes = (_ll(), _ll(), _ll())
+        sizes(cap, ctypes.byref(blocks), ctypes.byref(block_rows), ctypes.byref(kd_nodes))
+        blocks = blocks.value
+        self.points = np.empty((blocks * block_rows.value, dim))
+        self.perm = np.empty(blocks * block_rows.value, dtype=np.int64)
+        # struct sr_kd_node: left, right, block, n, axis (int64), split and a bounding box (double).
+        self.kd = np.empty((kd_nodes.value, 6 + 2 * dim))
         self.c = struct_type(count=tree.count, capacity=cap, nodes=_addr(tree.nodes), parent=_addr(tree.parent),
                              edges=_addr(tree.edges), torques=_addr(tree.torques), scaled=_addr(self.scaled),
-                             points=_addr(self.points), perm=_addr(self.perm), kd=_addr(self.kd),
-                             kd_capacity=len(self.kd), scaled_count=0, major_count=0, indexed=0, root=-1,
-                             minor_root=-1, kd_used=0,
+                             order=_addr(self.order), points=_addr(self.points), perm=_addr(self.perm),
+                             block_capacity=blocks, kd=_addr(self.kd), kd_capacity=len(self.kd), indexed=0,
+                             rebuild_at=0, root=-1, kd_used=0, blocks_used=0,
                              last_near=-1, last_target=-1,
                              gains=(_dbl * 6)(*gains), dt=dt)
 
@@ -73,7 +79,7 @@ class SearchKernel:
     baseline (one tree, `run_rrt`)."""
 
     def __init__(self, model: Model, checker: CompiledChecker, com, trees: list[Tree], *, scale: np.ndarray,
-                 resolution: float, connect_every: int, gains: list[np.ndarray], combos: np.ndarray | None,
+                 resolution: float, connect_every: int, min_progress: float, gains: list[np.ndarray], combos: np.ndarray | None,
                  dt: float, pair: tuple[int, int], best: float):
         dim = model.node_size
         CTree, CParams, CState = _structs(dim)
@@ -91,10 +97,14 @@ class SearchKernel:
         self.params = CParams(scale=(_dbl * dim)(*scale), resolution=resolution, com=(_dbl * 2)(*np.asarray(com)),
                               limits=_addr(self._limits), obstacles=_addr(self._obstacles),
                               n_obst=len(self._obstacles), sat_half=(_dbl * 2)(*checker.sat_half),
-                              connect_every=connect_every, extension=0 if combos is None else 1,
+                              connect_every=connect_every, min_progress=min_progress, extension=0 if combos is None else 1,
                               combos=_addr(self._combos), n_combos=len(self._combos))
-        self.trees = [_KernelTree(CTree, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
-        self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0)
+        sizes = getattr(model.lib, f"{model.robot.c_name}_search_sizes")
+        sizes.argtypes = [_ll, _p, _p, _p]
+        sizes.restype = None
+        self.trees = [_KernelTree(CTree, sizes, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
+        self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0,
+                            stalled=0)
 
     def run(self, first: int, count: int, samples0: np.ndarray, samples1: np.ndarray) -> None:
         """Iterations [first, first + count); samples: one random seed per non-connection iteration."""
@@ -133,4 +143,4 @@ class SearchKernel:
     @property
     def stats(self) -> dict:
         return {"attempts": int(self.state.attempts), "rejected": int(self.state.rejected),
-                "repeated_connections": int(self.state.repeats)}
+                "repeated_connections": int(self.state.repeats), "stalled_connections": int(self.state.stalled)}

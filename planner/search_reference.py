@@ -21,7 +21,8 @@ def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension:
     pair = list(pair)
     extenders = [_make_extender("torque" if extension == "torque" else "pvm", model, scenario, space, d)
                  for d in (+1, -1)]
-    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0}
+    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0}
+    keep = 1.0 - s.connect_min_progress
     last = [(-1, -1), (-1, -1)]     # each tree's previous connection step: (nearest node, target)
     for first, count, *seeds in sample_blocks(space, rng, iterations, s.batch, s.connect_every):
         used = [0, 0]
@@ -47,6 +48,10 @@ def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension:
                 if not validator(start, states)[0]:
                     stats["rejected"] += 1
                     continue
+                # A connection step must get its fraction closer to the target (else: a chase).
+                if connect and space.distance(states[0, -1], seed) > keep * space.distance(start[0], seed):
+                    stats["stalled_connections"] += 1
+                    continue
                 new = tree.add(states[:, -1], near, states, torques)[0]
                 d, j = trees[1 - t].nearest(tree.nodes[new][None, :])
                 if d[0] < best:
@@ -61,7 +66,7 @@ def grow_rrt_reference(model, scenario, checker, com, rng, *, iterations: int | 
     iterations, space, tree, validator, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
     extender = _make_extender("pvm", model, scenario, space, +1)
     best_i, best = 0, float(cartesian_distance(tree.nodes[:1])[0])
-    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0}
+    stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0}
     for first in range(0, iterations, s.batch):
         for seed in space.sample(rng, min(s.batch, iterations - first)):
             _, near = tree.nearest(seed[None, :])

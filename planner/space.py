@@ -48,7 +48,9 @@ class StateSpace:
         return np.asarray(nodes) * self.scale
 
     def sample(self, rng: np.random.Generator, count: int) -> np.ndarray:
-        """Uniform samples of C: configurations within limits and range, rates within bounds."""
-        q = rng.uniform(self.q_low, self.q_high, (count, self.n + 1))
-        v = rng.uniform(-self.rate_bound, self.rate_bound, (count, self.n + 1))
-        return np.concatenate([q, v], axis=1)
+        """Uniform samples of C: configurations within limits and range, rates within bounds.
+        Each row takes the generator's next `dim` numbers, so a stream drawn in pieces is the
+        same as drawn at once (the blocks the search is run in do not change its seeds)."""
+        low = np.r_[self.q_low, -self.rate_bound]
+        high = np.r_[self.q_high, self.rate_bound]
+        return low + (high - low) * rng.random((count, self.dim))

@@ -2,9 +2,12 @@
 (planner.search_reference): from the same random seeds they must grow the same trees, node for
 node, edge for edge, and end on the same closest pair.  The Python loop takes its nearest
 neighbours from the SciPy KD-forest, so this also checks the kernel's own k-d tree (bucketed,
-rebuilt as the tree grows, a brute-force scan of the newest nodes) against SciPy's."""
+grown by insertion and rebuilt as the tree grows) against SciPy's."""
 from __future__ import annotations
 
+import ctypes
+import platform
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +17,7 @@ from planner.birrt import grow_birrt, grow_rrt
 from planner.collision import CollisionChecker
 from planner.model import load_model
 from planner.pep import find_peps
-from planner.scenario import load_scenario
+from planner.scenario import load_scenario, with_settings
 from planner.search_reference import grow_birrt_reference, grow_rrt_reference
 from planner.validity import CompiledChecker
 
@@ -39,9 +42,10 @@ def test_kernel_grows_the_reference_trees(name, extension, iterations):
     slow = grow_birrt_reference(model, sc, checker, com, peps, np.random.default_rng(11), extension=extension,
                                 iterations=iterations)
     assert fast.pair == slow.pair and fast.distance == pytest.approx(slow.distance, rel=1e-12, abs=0)
-    for key in ("attempts", "rejected", "repeated_connections", "nodes"):
+    for key in ("attempts", "rejected", "repeated_connections", "stalled_connections", "nodes"):
         assert fast.stats[key] == slow.stats[key], key
     assert fast.stats["attempts"] > 0.5 * iterations
+    assert fast.stats["stalled_connections"] > 0      # the progress rule is exercised too
     for a, b in zip(fast.trees, slow.trees):
         k = len(a)
         assert k == len(b) and k > a.roots
@@ -75,3 +79,40 @@ def test_rrt_kernel_grows_the_reference_tree(name):
     assert k == len(b) > 1
     for name_ in ("nodes", "parent", "edges", "torques"):
         assert np.array_equal(getattr(a, name_)[:k], getattr(b, name_)[:k]), name_
+
+
+def _same_trees(a, b):
+    assert a.pair == b.pair and a.distance == b.distance and a.stats == b.stats
+    for x, y in zip(a.trees, b.trees):
+        k = len(x)
+        assert k == len(y) > x.roots
+        for field in ("nodes", "parent", "edges", "torques"):
+            assert np.array_equal(getattr(x, field)[:k], getattr(y, field)[:k]), field
+
+
+def test_the_block_size_does_not_change_the_search():
+    sc, model, checker, com, peps = _setup("scenario_a")
+    runs = [grow_birrt(model, with_settings(sc, {"batch": batch}, "test"), checker, com, peps,
+                       np.random.default_rng(3), iterations=1200) for batch in (97, 2048)]
+    _same_trees(*runs)
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="SSE2 is x86-64's")
+def test_plain_c_distances_grow_the_same_trees(tmp_path, monkeypatch):
+    """The k-d tree's distances in SSE2 registers and in plain C are the same sums, bit for bit."""
+    import modelgen.build as build
+
+    sc, model, checker, com, peps = _setup("scenario_b")
+    plain_dir = tmp_path / model.robot.name
+    src = build.model_dir(model.robot)
+    plain_dir.mkdir()
+    for f in src.iterdir():
+        if f.is_file():
+            shutil.copy2(f, plain_dir / f.name)
+    monkeypatch.setattr(build, "CFLAGS", (*build.CFLAGS, "-U__SSE2__"))
+    plain = load_model(sc.robot.path, tmp_path, log=lambda msg: None)
+    uses_sse2 = lambda m: getattr(m.lib, f"{m.robot.c_name}_search_uses_sse2")()
+    assert uses_sse2(model) == 1 and uses_sse2(plain) == 0
+    runs = [grow_birrt(m, sc, CompiledChecker(m, checker.reference), com, peps, np.random.default_rng(8),
+                       iterations=1500) for m in (model, plain)]
+    _same_trees(*runs)

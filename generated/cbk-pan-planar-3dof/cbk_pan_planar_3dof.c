@@ -18955,6 +18955,9 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_valid_configurations(
    planner/search_reference.py is the Python statement of the same loop that this is tested
    against, node for node. */
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -18972,12 +18975,13 @@ int cbk_pan_planar_3dof_valid_configurations(casadi_int n, const double* cfg, co
                                   const double* obstacles, casadi_int n_obst, const double* sat_half,
                                   double* out);
 
-/* An inner node or a leaf of the k-d tree over the rows [lo, hi) of the tree-ordered points. */
+/* An inner node or a leaf of a search tree's k-d tree.  A leaf's rows (scaled nodes) are a block
+   of SR_LEAF rows in `points`, of which the first n are used. */
 struct sr_kd_node {
-  long long lo, hi;
   long long left, right;            /* children; -1 for a leaf */
+  long long block, n;               /* a leaf's block and its rows */
   long long axis;
-  double split;                     /* rows [lo, middle) lie at or below it on `axis`, the rest at or above */
+  double split;                     /* rows below it on `axis` went left, the others right */
   double box_lo[SR_D], box_hi[SR_D];    /* the bounding box of its rows */
 };
 
@@ -18988,16 +18992,16 @@ typedef struct {                    /* mirrored by planner/search_kernel.py */
   double* edges;                    /* capacity x S x D: the states leading into each node */
   double* torques;                  /* capacity x NJ */
   double* scaled;                   /* capacity x D: nodes scaled by sqrt(zeta), the metric Euclidean */
-  double* points;                   /* capacity x D: the indexed nodes' scaled rows in tree order */
-  long long* perm;                  /* capacity: node index of each tree-ordered row */
+  long long* order;                 /* capacity: scratch for a rebuild */
+  double* points;                   /* block_capacity x SR_LEAF x D: the leaves' rows */
+  long long* perm;                  /* block_capacity x SR_LEAF: node index of each row */
+  long long block_capacity;         /* at least capacity / 8 + 2 (see SR_BUILD_LEAF) */
   struct sr_kd_node* kd;            /* kd_capacity entries */
-  long long kd_capacity;            /* at least capacity / 2 + 32 (leaves hold 8 to 16 rows) */
-  long long scaled_count;           /* nodes [0, scaled_count) have their scaled rows */
-  long long major_count;            /* tree-ordered rows [0, major_count) form the major k-d tree, */
-  long long indexed;                /* rows [major_count, indexed) the minor one; nodes from indexed on
-                                       are searched one by one until the next rebuild */
-  long long root, minor_root;       /* -1: empty */
-  long long kd_used;                /* k-d nodes of the major tree */
+  long long kd_capacity;            /* at least 2 block_capacity */
+  long long indexed;                /* nodes [0, indexed) are in the k-d tree */
+  long long rebuild_at;             /* rebuilt balanced when `indexed` reaches it */
+  long long root;                   /* -1: empty */
+  long long kd_used, blocks_used;
   long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
   double gains[6];                  /* extend_pvm gains, this tree's time direction included */
   double dt;                        /* signed step of the torque permutation */
@@ -19012,6 +19016,7 @@ typedef struct {
   long long n_obst;
   double sat_half[2];
   long long connect_every;
+  double min_progress;              /* a connection step's least relative approach to its target */
   long long extension;              /* 0: PVM, 1: torque permutation */
   const double* combos;             /* n_combos x NJ torques of the permutation */
   long long n_combos;
@@ -19022,32 +19027,75 @@ typedef struct {
   double best;                      /* its Eq. 21 distance */
   long long attempts, rejected;
   long long repeats;                /* connection steps skipped as exact repeats */
+  long long stalled;                /* connection steps whose node was dropped: too little progress */
 } cbk_pan_planar_3dof_search_state;
 
-/* ---- k-d trees: static, bucketed, rebuilt as the tree grows ----
-   Leaves hold up to SR_LEAF contiguous rows, so a leaf is one sequential scan; every node keeps
-   the bounding box of its rows, the pruning test.  Two trees per search tree (the logarithmic
-   method, two levels): a major one rebuilt when the minor one exceeds an eighth of it, and a
-   minor one over the newer nodes rebuilt whenever SR_PENDING nodes have piled up; the newest
-   ones are scanned one by one.  Rebuilds then cost O(log N) per node overall. */
-#define SR_PENDING 512
+/* ---- k-d tree: bucketed, grown by insertion, rebuilt balanced whenever it has doubled ----
+   A new node descends to its leaf, widening the bounding boxes on the way; a leaf that overflows
+   is split at the median of its widest side.  Every node keeps the bounding box of its rows, the
+   pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at least half of that), so
+   a leaf splits into two of at least SR_LEAF / 2: leaves never hold fewer than SR_BUILD_LEAF / 2
+   rows, except a lone root, which bounds the blocks needed. */
 #define SR_LEAF 32
+#define SR_BUILD_LEAF 16
+#define SR_FIRST_REBUILD 64
 
-/* The bounding box of the rows idx[0..n), written to lo and hi. */
-static void sr_bounds(const cbk_pan_planar_3dof_search_tree* t, const long long* idx, long long n, double* lo, double* hi) {
-  long long i;
-  int k;
-  for (k = 0; k < SR_D; ++k) { lo[k] = INFINITY; hi[k] = -INFINITY; }
-  for (i = 0; i < n; ++i)
-    for (k = 0; k < SR_D; ++k) {
-      double v = t->scaled[idx[i] * SR_D + k];
-      if (v < lo[k]) lo[k] = v;
-      if (v > hi[k]) hi[k] = v;
-    }
+/* 1 if the distances were compiled for SSE2 registers, 0 if in plain C (the same sums). */
+CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_search_uses_sse2(void) {
+#if defined(__SSE2__)
+  return 1;
+#else
+  return 0;
+#endif
 }
 
-/* Reorder idx so that idx[m] holds the m-th smallest coordinate on `axis`, smaller or equal ones
-   before it and larger or equal ones after it (quickselect). */
+/* The k-d tree arrays a search tree of `capacity` nodes needs (planner/search_kernel.py
+   allocates them): leaf blocks, rows per block and k-d nodes (inner nodes and leaves). */
+CASADI_SYMBOL_EXPORT void cbk_pan_planar_3dof_search_sizes(long long capacity, long long* blocks, long long* block_rows,
+                                               long long* kd_nodes) {
+  *blocks = capacity / (SR_BUILD_LEAF / 2) + 2;
+  *block_rows = SR_LEAF;
+  *kd_nodes = 2 * *blocks;
+}
+
+static void sr_box_reset(struct sr_kd_node* n) {
+  int k;
+  for (k = 0; k < SR_D; ++k) { n->box_lo[k] = INFINITY; n->box_hi[k] = -INFINITY; }
+}
+
+static void sr_box_add(struct sr_kd_node* n, const double* x) {
+  int k;
+  for (k = 0; k < SR_D; ++k) {
+    if (x[k] < n->box_lo[k]) n->box_lo[k] = x[k];
+    if (x[k] > n->box_hi[k]) n->box_hi[k] = x[k];
+  }
+}
+
+static long long sr_new_leaf(cbk_pan_planar_3dof_search_tree* t) {
+  struct sr_kd_node* n = t->kd + t->kd_used;
+  n->left = n->right = -1;
+  n->block = t->blocks_used++;
+  n->n = 0; n->axis = 0; n->split = 0.0;
+  sr_box_reset(n);
+  return t->kd_used++;
+}
+
+static void sr_leaf_append(cbk_pan_planar_3dof_search_tree* t, struct sr_kd_node* leaf, long long node, const double* x) {
+  long long row = leaf->block * SR_LEAF + leaf->n++;
+  memcpy(t->points + row * SR_D, x, sizeof(double) * SR_D);
+  t->perm[row] = node;
+  sr_box_add(leaf, x);
+}
+
+static int sr_widest(const double* lo, const double* hi) {
+  int k, axis = 0;
+  for (k = 1; k < SR_D; ++k)
+    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+  return axis;
+}
+
+/* Reorder idx so that idx[m] holds the m-th smallest scaled coordinate on `axis`, smaller or
+   equal ones before it and larger or equal ones after it (quickselect). */
 static void sr_select(const cbk_pan_planar_3dof_search_tree* t, long long* idx, long long n, long long m, int axis) {
   long long lo = 0, hi = n - 1;
   while (lo < hi) {
@@ -19062,139 +19110,198 @@ static void sr_select(const cbk_pan_planar_3dof_search_tree* t, long long* idx, 
   }
 }
 
-/* The subtree over rows [lo, hi).  cell_lo, cell_hi bound the rows (the parent's cell cut at
-   its split); the widest side of the cell is split at the median, and each node's tight box,
-   the pruning test, is the union of its children's (a scan only at the leaves). */
-static long long sr_kd_build(cbk_pan_planar_3dof_search_tree* t, long long lo, long long hi, long long* used,
-                             const double* cell_lo, const double* cell_hi) {
-  long long id = (*used)++, m = (lo + hi) / 2;
-  struct sr_kd_node* n = t->kd + id;
-  double child_lo[SR_D], child_hi[SR_D], widest = -1.0;
-  int k, axis = 0;
-  n->lo = lo; n->hi = hi; n->left = n->right = -1; n->split = 0.0; n->axis = 0;
-  if (hi - lo <= SR_LEAF) {
-    sr_bounds(t, t->perm + lo, hi - lo, n->box_lo, n->box_hi);
-    return id;
+/* Make leaf `id` hold the `count` nodes idx[0..count) (its rows, or all nodes in a rebuild):
+   while there are more than `leaf_rows`, it becomes an inner node split at the median of the
+   widest side of its cell, cell_lo..cell_hi (the left child keeps its block).  Boxes are
+   computed bottom up: a leaf's from its rows, an inner node's as the union of its children's. */
+static void sr_kd_fill(cbk_pan_planar_3dof_search_tree* t, long long id, long long* idx, long long count, long long leaf_rows,
+                       const double* cell_lo, const double* cell_hi) {
+  struct sr_kd_node *n = t->kd + id, *left, *right;
+  double child_lo[SR_D], child_hi[SR_D];
+  long long i, m = count / 2;
+  int k, axis;
+  if (count <= leaf_rows) {
+    n->n = 0;
+    sr_box_reset(n);
+    for (i = 0; i < count; ++i) sr_leaf_append(t, n, idx[i], t->scaled + idx[i] * SR_D);
+    return;
   }
-  for (k = 0; k < SR_D; ++k) if (cell_hi[k] - cell_lo[k] > widest) { widest = cell_hi[k] - cell_lo[k]; axis = k; }
-  n->axis = axis;
-  sr_select(t, t->perm + lo, hi - lo, m - lo, axis);
-  n->split = t->scaled[t->perm[m] * SR_D + axis];
+  n->axis = axis = sr_widest(cell_lo, cell_hi);
+  sr_select(t, idx, count, m, axis);
+  n->split = t->scaled[idx[m] * SR_D + axis];
+  n->right = sr_new_leaf(t);
+  n->left = t->kd_used++;
+  left = t->kd + n->left;
+  right = t->kd + n->right;
+  *left = *n;
+  left->left = left->right = -1;
+  n->block = -1;
+  n->n = 0;
   memcpy(child_lo, cell_lo, sizeof child_lo);
   memcpy(child_hi, cell_hi, sizeof child_hi);
   child_hi[axis] = n->split;
-  n->left = sr_kd_build(t, lo, m, used, child_lo, child_hi);
+  sr_kd_fill(t, n->left, idx, m, leaf_rows, child_lo, child_hi);
   child_hi[axis] = cell_hi[axis];
   child_lo[axis] = n->split;
-  n->right = sr_kd_build(t, m, hi, used, child_lo, child_hi);
+  sr_kd_fill(t, n->right, idx + m, count - m, leaf_rows, child_lo, child_hi);
   for (k = 0; k < SR_D; ++k) {
-    const struct sr_kd_node *a = t->kd + n->left, *b = t->kd + n->right;
-    n->box_lo[k] = a->box_lo[k] < b->box_lo[k] ? a->box_lo[k] : b->box_lo[k];
-    n->box_hi[k] = a->box_hi[k] > b->box_hi[k] ? a->box_hi[k] : b->box_hi[k];
+    n->box_lo[k] = left->box_lo[k] < right->box_lo[k] ? left->box_lo[k] : right->box_lo[k];
+    n->box_hi[k] = left->box_hi[k] > right->box_hi[k] ? left->box_hi[k] : right->box_hi[k];
   }
-  return id;
 }
 
-/* The root of a subtree over rows [lo, hi): its cell is the rows' bounding box. */
-static long long sr_kd_build_root(cbk_pan_planar_3dof_search_tree* t, long long lo, long long hi, long long* used) {
-  double box_lo[SR_D], box_hi[SR_D];
-  sr_bounds(t, t->perm + lo, hi - lo, box_lo, box_hi);
-  return sr_kd_build(t, lo, hi, used, box_lo, box_hi);
+/* Nodes [0, count) (their scaled rows written) into a balanced tree. */
+static void sr_kd_rebuild(cbk_pan_planar_3dof_search_tree* t, long long count) {
+  struct sr_kd_node all;         /* the box of all rows: the root's cell */
+  long long i;
+  sr_box_reset(&all);
+  for (i = 0; i < count; ++i) {
+    t->order[i] = i;
+    sr_box_add(&all, t->scaled + i * SR_D);
+  }
+  t->kd_used = t->blocks_used = 0;
+  t->root = sr_new_leaf(t);
+  sr_kd_fill(t, t->root, t->order, count, SR_BUILD_LEAF, all.box_lo, all.box_hi);
+  t->rebuild_at = 4 * count > SR_FIRST_REBUILD ? 4 * count : SR_FIRST_REBUILD;
 }
 
-/* Rebuild the minor tree over rows [major_count, count), or both trees over all rows. */
-static void sr_kd_rebuild(cbk_pan_planar_3dof_search_tree* t, int major) {
-  long long i, used, first = major ? 0 : t->major_count;
-  for (i = first; i < t->count; ++i) t->perm[i] = i;     /* node i sits at row i until rebuilt */
-  if (major) {
-    used = 0;
-    t->root = sr_kd_build_root(t, 0, t->count, &used);
-    t->kd_used = used;
-    t->major_count = t->count;
-    t->minor_root = -1;
-  } else {
-    used = t->kd_used;
-    t->minor_root = sr_kd_build_root(t, first, t->count, &used);
+/* Node i (its scaled row written) into the tree: down to its leaf, split if it overflows. */
+static void sr_kd_insert(cbk_pan_planar_3dof_search_tree* t, long long i) {
+  const double* x = t->scaled + i * SR_D;
+  long long id = t->root, k, idx[SR_LEAF + 1];
+  struct sr_kd_node *n, cell;     /* a full leaf's box and x: the cell it is split in */
+  while (t->kd[id].left >= 0) {
+    n = t->kd + id;
+    sr_box_add(n, x);
+    id = x[n->axis] < n->split ? n->left : n->right;
   }
-  for (i = first; i < t->count; ++i) memcpy(t->points + i * SR_D, t->scaled + t->perm[i] * SR_D, sizeof(double) * SR_D);
-  t->indexed = t->count;
+  n = t->kd + id;
+  if (n->n < SR_LEAF) { sr_leaf_append(t, n, i, x); return; }
+  for (k = 0; k < SR_LEAF; ++k) idx[k] = t->perm[n->block * SR_LEAF + k];
+  idx[SR_LEAF] = i;
+  cell = *n;
+  sr_box_add(&cell, x);
+  sr_kd_fill(t, id, idx, SR_LEAF + 1, SR_LEAF / 2 + 1, cell.box_lo, cell.box_hi);
 }
 
 static void sr_consider(long long node, double d2, long long* best, double* best_d2) {
   if (d2 < *best_d2 || (d2 == *best_d2 && node < *best)) { *best_d2 = d2; *best = node; }
 }
 
-static double sr_dist2(const double* a, const double* b) {
-  double d2 = 0.0;
-  int k;
-  for (k = 0; k < SR_D; ++k) d2 += (a[k] - b[k]) * (a[k] - b[k]);
-  return d2;
-}
+/* ---- squared distances ----
+   Every one is summed in the same order: two lanes (the even and the odd coordinates), each in
+   sequence, then the two lanes.  A box's distance then never exceeds that of a row inside it,
+   rounding included (every rounded difference, square and sum is monotone), so pruning by it
+   is exact.  With SSE2 the lanes are those of a register, and a box needs no branches (they
+   would be mispredicted half the time); without, the same sums in plain C. */
+#define SR_CP (SR_C & ~1)           /* the configuration's coordinates, rounded down to a pair */
 
-/* Squared distance from x to the box, 0 inside: no row of the node can be closer. */
-static double sr_box_dist2(const struct sr_kd_node* n, const double* x) {
-  double d2 = 0.0;
-  int k;
-  for (k = 0; k < SR_D; ++k) {
-    double e = x[k] < n->box_lo[k] ? n->box_lo[k] - x[k] : (x[k] > n->box_hi[k] ? x[k] - n->box_hi[k] : 0.0);
-    d2 += e * e;
+#if defined(__SSE2__)
+typedef __m128d sr_lanes;
+static sr_lanes sr_lanes_zero(void) { return _mm_setzero_pd(); }
+static double sr_lanes_total(sr_lanes v) { return _mm_cvtsd_f64(_mm_add_sd(v, _mm_unpackhi_pd(v, v))); }
+/* acc + (a - b)^2 over coordinates k, k + 1 */
+static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int k) {
+  __m128d e = _mm_sub_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k));
+  return _mm_add_pd(acc, _mm_mul_pd(e, e));
+}
+/* acc + (x's distance to [lo, hi])^2 over coordinates k, k + 1 */
+static sr_lanes sr_add_gap2(sr_lanes acc, const double* lo, const double* hi, const double* x, int k) {
+  __m128d xv = _mm_loadu_pd(x + k);
+  __m128d e = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(lo + k), xv), _mm_sub_pd(xv, _mm_loadu_pd(hi + k))),
+                         _mm_setzero_pd());
+  return _mm_add_pd(acc, _mm_mul_pd(e, e));
+}
+#else
+typedef struct { double v[2]; } sr_lanes;
+static sr_lanes sr_lanes_zero(void) { sr_lanes z = {{0.0, 0.0}}; return z; }
+static double sr_lanes_total(sr_lanes v) { return v.v[0] + v.v[1]; }
+static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int k) {
+  int j;
+  for (j = 0; j < 2; ++j) acc.v[j] += (a[k + j] - b[k + j]) * (a[k + j] - b[k + j]);
+  return acc;
+}
+static sr_lanes sr_add_gap2(sr_lanes acc, const double* lo, const double* hi, const double* x, int k) {
+  int j;
+  for (j = 0; j < 2; ++j) {
+    double e = x[k + j] < lo[k + j] ? lo[k + j] - x[k + j] : (x[k + j] > hi[k + j] ? x[k + j] - hi[k + j] : 0.0);
+    acc.v[j] += e * e;
   }
-  return d2;
+  return acc;
+}
+#endif
+
+/* The lanes of (a - b)^2 over coordinates [k0, k1), added to acc. */
+static sr_lanes sr_add_dist2(sr_lanes acc, const double* a, const double* b, int k0, int k1) {
+  int k;
+  for (k = k0; k < k1; k += 2) acc = sr_add_diff2(acc, a, b, k);
+  return acc;
 }
 
-/* Depth first, the side of x's half first; a node is skipped if its bounding box is farther
-   than the best so far (ties are searched: the lower node index wins them). */
-static void sr_kd_search(const cbk_pan_planar_3dof_search_tree* t, long long id, const double* x, long long* best,
-                         double* best_d2) {
+static double sr_dist2(const double* a, const double* b) {
+  return sr_lanes_total(sr_add_dist2(sr_lanes_zero(), a, b, 0, SR_D));
+}
+
+/* Squared distance from x to the node's box, 0 inside: no row of the node can be closer. */
+static double sr_box_dist2(const struct sr_kd_node* n, const double* x) {
+  sr_lanes acc = sr_lanes_zero();
+  int k;
+  for (k = 0; k < SR_D; k += 2) acc = sr_add_gap2(acc, n->box_lo, n->box_hi, x, k);
+  return sr_lanes_total(acc);
+}
+
+/* Depth first, the nearer child (by its bounding box) first; a node is skipped if its box is
+   farther than the best so far, box_d2 being its distance (ties are searched: the lower node
+   index wins them). */
+static void sr_kd_search(const cbk_pan_planar_3dof_search_tree* t, long long id, double box_d2, const double* x,
+                         long long* best, double* best_d2) {
   const struct sr_kd_node* n = t->kd + id;
   long long i;
-  if (sr_box_dist2(n, x) > *best_d2) return;
+  double dl, dr;
+  if (box_d2 > *best_d2) return;
   if (n->left < 0) {
-    for (i = n->lo; i < n->hi; ++i) {
+    for (i = n->block * SR_LEAF; i < n->block * SR_LEAF + n->n; ++i) {
       const double* p = t->points + i * SR_D;
-      double d2 = 0.0;
-      int k;
-      for (k = 0; k < SR_C; ++k) d2 += (p[k] - x[k]) * (p[k] - x[k]);
-      if (d2 > *best_d2) continue;  /* the configuration part alone is too far */
-      for (; k < SR_D; ++k) d2 += (p[k] - x[k]) * (p[k] - x[k]);
-      sr_consider(t->perm[i], d2, best, best_d2);
+      sr_lanes acc = sr_add_dist2(sr_lanes_zero(), p, x, 0, SR_CP);
+      if (sr_lanes_total(acc) > *best_d2) continue;  /* the configuration part alone is too far */
+      sr_consider(t->perm[i], sr_lanes_total(sr_add_dist2(acc, p, x, SR_CP, SR_D)), best, best_d2);
     }
     return;
   }
-  if (x[n->axis] < n->split) {
-    sr_kd_search(t, n->left, x, best, best_d2);
-    sr_kd_search(t, n->right, x, best, best_d2);
+  dl = sr_box_dist2(t->kd + n->left, x);
+  dr = sr_box_dist2(t->kd + n->right, x);
+  if (dl <= dr) {
+    sr_kd_search(t, n->left, dl, x, best, best_d2);
+    sr_kd_search(t, n->right, dr, x, best, best_d2);
   } else {
-    sr_kd_search(t, n->right, x, best, best_d2);
-    sr_kd_search(t, n->left, x, best, best_d2);
+    sr_kd_search(t, n->right, dr, x, best, best_d2);
+    sr_kd_search(t, n->left, dl, x, best, best_d2);
   }
 }
 
-/* Nearest node to x (unscaled) closer than `bound`; returns its index (-1 if there is none),
-   the distance in *dist.  A finite bound prunes most of the tree. */
-static long long sr_nearest(const cbk_pan_planar_3dof_search_tree* t, const double* scale, const double* x, double bound,
-                            double* dist) {
-  double xs[SR_D], d2 = bound * bound;
-  long long best = -1;
+/* Nearest node to x (unscaled): `best` >= 0 is a node known to be at most as far as the nearest
+   one, else -1 with `bound` a distance it is known to be closer than (INFINITY if none is); returns
+   its index (-1 if there is none), the distance in *dist.  A close start prunes most of the tree. */
+static long long sr_nearest(const cbk_pan_planar_3dof_search_tree* t, const double* scale, const double* x, long long best,
+                            double bound, double* dist) {
+  double xs[SR_D], d2;
   int k;
-  long long i;
   for (k = 0; k < SR_D; ++k) xs[k] = x[k] * scale[k];
-  if (t->root >= 0) sr_kd_search(t, t->root, xs, &best, &d2);
-  if (t->minor_root >= 0) sr_kd_search(t, t->minor_root, xs, &best, &d2);
-  for (i = t->indexed; i < t->count; ++i) sr_consider(i, sr_dist2(t->scaled + i * SR_D, xs), &best, &d2);
+  d2 = best >= 0 ? sr_dist2(t->scaled + best * SR_D, xs) : bound * bound;
+  if (t->root >= 0) sr_kd_search(t, t->root, sr_box_dist2(t->kd + t->root, xs), xs, &best, &d2);
   *dist = sqrt(d2);
   return best;
 }
 
-/* Scale the nodes added since the last call; rebuild the k-d tree if enough have piled up. */
+/* Scale the nodes added since the last call and put them in the k-d tree. */
 static void sr_index_new_nodes(cbk_pan_planar_3dof_search_tree* t, const double* scale) {
-  long long i;
   int k;
-  for (i = t->scaled_count; i < t->count; ++i)
+  for (; t->indexed < t->count; ++t->indexed) {
+    long long i = t->indexed;
     for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
-  t->scaled_count = t->count;
-  if (t->count - t->indexed > SR_PENDING)
-    sr_kd_rebuild(t, t->count - t->major_count > t->major_count / 8);
+    if (t->root >= 0 && i < t->rebuild_at) sr_kd_insert(t, i);
+    else sr_kd_rebuild(t, i + 1);
+  }
 }
 
 /* ---- extension and edge validity ---- */
@@ -19268,17 +19375,31 @@ static int sr_valid_edge(const cbk_pan_planar_3dof_search_params* P, const doubl
   return 1;
 }
 
-/* Extend tree `t` toward `seed`; on success add the node and update the closest pair. */
+/* Does the new node get closer to the target than near (scaled) was, by the fraction
+   P->min_progress of its distance?  A connection step that does not would start a chase: the
+   two trees growing side by side at a constant distance, node after node. */
+static int sr_progress(const cbk_pan_planar_3dof_search_params* P, const double* near_scaled, const double* node,
+                       const double* target) {
+  double xs[SR_D], ns[SR_D], keep = 1.0 - P->min_progress;
+  int k;
+  for (k = 0; k < SR_D; ++k) {
+    xs[k] = target[k] * P->scale[k];
+    ns[k] = node[k] * P->scale[k];
+  }
+  return sr_dist2(ns, xs) <= keep * keep * sr_dist2(near_scaled, xs);
+}
+
 /* Extend `tree` toward seed; *added is the new node (-1 if none).  target >= 0 marks a
    connection step toward that node of the other tree: one from the same node toward the same
    target as this tree's previous one would repeat it exactly (the extension is deterministic),
-   so it is skipped. */
+   so it is skipped.  hint >= 0 is a node of `tree` close to the seed (for a connection step, its
+   end of the closest pair), where the nearest-node search starts. */
 static int sr_grow(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3dof_search_tree* tree, const double* seed,
-                   long long target, cbk_pan_planar_3dof_search_state* st, long long* added) {
+                   long long target, long long hint, cbk_pan_planar_3dof_search_state* st, long long* added) {
   double states[SR_S * SR_D], torque[SR_NJ], dist;
   long long near, i;
   *added = -1;
-  near = sr_nearest(tree, P->scale, seed, INFINITY, &dist);
+  near = sr_nearest(tree, P->scale, seed, hint, INFINITY, &dist);
   if (target >= 0) {
     if (near == tree->last_near && target == tree->last_target) { st->repeats++; return 0; }
     tree->last_near = near;
@@ -19287,6 +19408,10 @@ static int sr_grow(const cbk_pan_planar_3dof_search_params* P, cbk_pan_planar_3d
   st->attempts++;
   if (sr_extend(P, tree, tree->nodes + near * SR_D, seed, states, torque)) return 1;
   if (!sr_valid_edge(P, tree->nodes + near * SR_D, states)) { st->rejected++; return 0; }
+  if (target >= 0 && !sr_progress(P, tree->scaled + near * SR_D, states + (SR_S - 1) * SR_D, seed)) {
+    st->stalled++;
+    return 0;
+  }
   if (tree->count >= tree->capacity) return 2;
   i = tree->count++;
   memcpy(tree->nodes + i * SR_D, states + (SR_S - 1) * SR_D, sizeof(double) * SR_D);
@@ -19323,11 +19448,12 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_grow_birrt(const cbk_pan_planar_3do
         memcpy(seed, samples[t], sizeof(double) * SR_D);
         samples[t] += SR_D;
       }
-      if ((rc = sr_grow(P, trees[t], seed, connect ? st->pair[1 - t] : -1, st, &added))) return rc;
+      if ((rc = sr_grow(P, trees[t], seed, connect ? st->pair[1 - t] : -1, connect ? st->pair[t] : -1, st,
+                         &added))) return rc;
       if (added >= 0) {
         /* Only a node closer than the best pair matters: the query is bounded by it. */
         double dist;
-        long long j = sr_nearest(trees[1 - t], P->scale, trees[t]->nodes + added * SR_D, st->best, &dist);
+        long long j = sr_nearest(trees[1 - t], P->scale, trees[t]->nodes + added * SR_D, -1, st->best, &dist);
         if (j >= 0 && dist < st->best) {
           st->best = dist;
           st->pair[t] = added;
@@ -19356,7 +19482,7 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_grow_rrt(const cbk_pan_planar_3dof_
   for (i = 0; i < 2; ++i) res[i] = 0;
   sr_index_new_nodes(tree, P->scale);
   for (it = 0; it < count; ++it, samples += SR_D) {
-    if ((rc = sr_grow(P, tree, samples, -1, st, &added))) return rc;
+    if ((rc = sr_grow(P, tree, samples, -1, -1, st, &added))) return rc;
     if (added >= 0) {
       const double* node = tree->nodes + added * SR_D;
       double dang, d;
