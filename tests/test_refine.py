@@ -122,10 +122,11 @@ def test_refined_path_is_collision_free_and_within_limits(run_a):
 
 def test_start_is_unchanged_and_the_change_is_smooth(run_a):
     sc = run_a.scenario
-    q, q0 = run_a.smoothed_q, run_a.unrefined_q
+    q, q0 = run_a.smoothed_q, run_a.refinement_input_q
     assert np.array_equal(q[0], np.asarray(sc.start.joints)) and np.array_equal(q0[0], q[0])
     assert np.array_equal(run_a.trajectory.q[0], q[0]) and run_a.trajectory.sat_angle[0] == sc.start.sat_angle
-    # The correction is spread along the path: its steps are small against its size.
+    # The correction is spread along the path: its steps are small against its size (measured
+    # against the refinement's own input, after the corner rounding, which is local).
     d = q - q0
     assert np.abs(np.diff(d, axis=0)).max() < 0.1 * np.abs(d).max()
 
