@@ -3,6 +3,11 @@
 Prints per-seed results and a summary: proper trajectories, mean raw (connected, unsmoothed)
 and final tip errors, search time per iteration and its ratio to the compiled propagation
 kernel's batched cost for two extensions (measured in the same run).
+
+That floor is measured where the search extends: from nodes of the runs' own trees, toward
+random seeds.  The cost of an extension depends on the configuration (the sines and cosines of
+large angles take longer), and a node at rest at Scenario A's start, where an earlier version
+measured it, costs about 30 % less than the trees' nodes; that figure is printed too.
 """
 from __future__ import annotations
 
@@ -20,24 +25,39 @@ def _one(args):
     from .api import plan
     from .scenario import apply_overrides, load_scenario
     sc = apply_overrides(load_scenario(scenario), overrides)
-    r = plan(sc, iterations=iterations, seed=seed, planner=planner, smooth=smooth).report
-    return {k: r[k] for k in ("seed", "success", "nodes", "tree_distance", "raw", "final", "search_time_s",
-                              "us_per_iteration", "collision_free")}
+    result = plan(sc, iterations=iterations, seed=seed, planner=planner, smooth=smooth)
+    r = result.report
+    row = {k: r[k] for k in ("seed", "success", "nodes", "tree_distance", "raw", "final", "search_time_s",
+                             "us_per_iteration", "collision_free")}
+    # A sample of the trees' nodes, where the floor is measured (FLOOR_NODES in all).
+    rng = np.random.default_rng(seed)
+    trees = result.search.trees
+    row["floor_nodes"] = np.concatenate([t.nodes[rng.integers(0, len(t), FLOOR_NODES // len(trees))]
+                                         for t in trees])
+    return row
 
 
-def _kernel_floor_us(scenario_path) -> float:
+FLOOR_NODES = 4096
+
+
+def _kernel_floor_us(scenario_path, nodes: np.ndarray | None = None) -> float:
+    """Two batched PVM extensions (µs): from `nodes` (default: the start, at rest) toward random seeds."""
     from .extend import PVMExtender
     from .model import load_model
     from .scenario import load_scenario
+    from .space import StateSpace
     sc = load_scenario(scenario_path)
     model = load_model(sc.robot.path)
     f = model.fn["extend_pvm"]
-    count = 4096
-    nodes = np.tile(np.r_[0.0, sc.start.joints, np.zeros(model.n + 1)], (count, 1))
-    seeds = nodes[:, :model.n + 1] + np.random.default_rng(0).uniform(-1, 1, (count, model.n + 1))
+    rng = np.random.default_rng(0)
+    if nodes is None:
+        nodes = np.tile(np.r_[0.0, sc.start.joints, np.zeros(model.n + 1)], (FLOOR_NODES, 1))
+        seeds = nodes[:, :model.n + 1] + rng.uniform(-1, 1, (FLOOR_NODES, model.n + 1))
+    else:
+        seeds = StateSpace.for_scenario(sc).sample(rng, len(nodes))[:, :model.n + 1]
     gains = PVMExtender(model, sc.settings, +1).gains
     best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(5))
-    return 2 * best / count * 1e6
+    return 2 * best / len(nodes) * 1e6
 
 
 def _timed(fn) -> float:
@@ -60,16 +80,21 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
                 f"final {row['final']['tip_position_error_m'] * 1000:7.2f} mm "
                 f"{row['final']['tip_angle_error_rad']:.4f} rad; nodes {row['nodes']}; "
                 f"search {row['search_time_s']:.2f} s")
-    floor = _kernel_floor_us(scenario)
+    nodes = np.concatenate([r.pop("floor_nodes") for r in rows])
+    floor = _kernel_floor_us(scenario, nodes[np.random.default_rng(0).permutation(len(nodes))[:FLOOR_NODES]])
+    floor_at_start = _kernel_floor_us(scenario)
     raw_p = np.array([r["raw"]["tip_position_error_m"] for r in rows])
     raw_a = np.array([r["raw"]["tip_angle_error_rad"] for r in rows])
     us = np.array([r["us_per_iteration"] for r in rows])
     summary = {"runs": len(rows), "proper": int(sum(r["success"] for r in rows)),
                "raw_position_mean_m": float(raw_p.mean()), "raw_angle_mean_rad": float(raw_a.mean()),
                "us_per_iteration_mean": float(us.mean()), "kernel_floor_us": floor,
-               "ratio_to_floor": float(us.mean() / floor)}
+               "ratio_to_floor": float(us.mean() / floor), "kernel_floor_at_start_us": floor_at_start,
+               "ratio_to_floor_at_start": float(us.mean() / floor_at_start)}
     out(f"{scenario}: {summary['proper']}/{summary['runs']} proper at {iterations} iterations; mean raw error "
         f"{summary['raw_position_mean_m']:.4f} m {summary['raw_angle_mean_rad']:.4f} rad; "
-        f"{summary['us_per_iteration_mean']:.1f} us/iteration ({workers} workers in parallel), kernel floor "
-        f"{floor:.2f} us/iteration, ratio {summary['ratio_to_floor']:.1f}")
+        f"{summary['us_per_iteration_mean']:.1f} us/iteration ({workers} workers in parallel); kernel floor "
+        f"(2 batched extensions from the trees' nodes) {floor:.2f} us/iteration, ratio "
+        f"{summary['ratio_to_floor']:.2f}; from the start at rest {floor_at_start:.2f} us, ratio "
+        f"{summary['ratio_to_floor_at_start']:.2f}")
     return summary

@@ -1,0 +1,31 @@
+"""spacerrt bench-plan's arithmetic: the floor is two batched extensions, measured from the
+runs' own tree nodes and from the start at rest, and the ratios are the search's µs per
+iteration over them (figures, so only their consistency is checked, never a speed)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner.bench_plan import FLOOR_NODES, _one, run_plan_benchmark
+
+SCENARIO_A = Path(__file__).resolve().parents[1] / "params" / "scenarios" / "scenario_a.toml"
+
+
+def test_a_run_hands_back_a_sample_of_its_tree_nodes():
+    row = _one((str(SCENARIO_A), 300, 1, None, False, []))
+    nodes = row["floor_nodes"]
+    assert nodes.shape == (FLOOR_NODES, 8) and np.isfinite(nodes).all()
+    # Nodes of both trees: tree 1 starts at the start, tree 2 at the PEPs; most have moved.
+    assert (np.abs(nodes[:, 4:]) > 0).any(axis=1).mean() > 0.5
+
+
+def test_summary_ratios_are_the_search_time_over_the_floors():
+    lines = []
+    summary = run_plan_benchmark(SCENARIO_A, iterations=300, seeds=2, workers=1, smooth=False, out=lines.append)
+    assert summary["runs"] == 2 and len(lines) == 3
+    us = summary["us_per_iteration_mean"]
+    assert summary["ratio_to_floor"] == pytest.approx(us / summary["kernel_floor_us"])
+    assert summary["ratio_to_floor_at_start"] == pytest.approx(us / summary["kernel_floor_at_start_us"])
+    assert "ratio" in lines[-1] and "from the start at rest" in lines[-1]
