@@ -446,37 +446,73 @@ static int sr_progress(const @PREFIX@_search_params* P, const double* near_scale
   return sr_dist2(ns, xs) <= keep * keep * sr_dist2(near_scaled, xs);
 }
 
-/* Extend `tree` toward seed; *added is the new node (-1 if none).  target >= 0 marks a
-   connection step toward that node of the other tree: one from the same node toward the same
-   target as this tree's previous one would repeat it exactly (the extension is deterministic),
-   so it is skipped.  hint >= 0 is a node of `tree` close to the seed (for a connection step, its
-   end of the closest pair), where the nearest-node search starts. */
-static int sr_grow(const @PREFIX@_search_params* P, @PREFIX@_search_tree* tree, const double* seed,
-                   long long target, long long hint, @PREFIX@_search_state* st, long long* added) {
-  double states[SR_S * SR_D], torque[SR_NJ], dist;
-  long long near, i;
-  *added = -1;
-  near = sr_nearest(tree, P->scale, seed, hint, INFINITY, &dist);
+/* One extension of a tree, in three stages (so that two trees' extensions can run back to
+   back, while the propagation's code is still in the instruction cache). */
+typedef struct {
+  const double* seed;
+  long long target;                 /* >= 0: a connection step toward this node of the other tree */
+  long long near;                   /* -1: skipped */
+  long long added;                  /* the new node, -1 if none */
+  double states[SR_S * SR_D], torque[SR_NJ];
+} sr_step;
+
+/* The nearest node to the seed.  A connection step from the same node toward the same target as
+   this tree's previous one would repeat it exactly (the extension is deterministic), so it is
+   skipped.  hint >= 0 is a node of `tree` close to the seed (for a connection step, its end of
+   the closest pair), where the nearest-node search starts. */
+static void sr_step_start(const @PREFIX@_search_params* P, @PREFIX@_search_tree* tree, sr_step* step,
+                          const double* seed, long long target, long long hint, @PREFIX@_search_state* st) {
+  double dist;
+  step->seed = seed;
+  step->target = target;
+  step->near = sr_nearest(tree, P->scale, seed, hint, INFINITY, &dist);
   if (target >= 0) {
-    if (near == tree->last_near && target == tree->last_target) { st->repeats++; return 0; }
-    tree->last_near = near;
+    if (step->near == tree->last_near && target == tree->last_target) {
+      st->repeats++;
+      step->near = -1;
+      return;
+    }
+    tree->last_near = step->near;
     tree->last_target = target;
   }
   st->attempts++;
-  if (sr_extend(P, tree, tree->nodes + near * SR_D, seed, states, torque)) return 1;
-  if (!sr_valid_edge(P, tree->nodes + near * SR_D, states)) { st->rejected++; return 0; }
-  if (target >= 0 && !sr_progress(P, tree->scaled + near * SR_D, states + (SR_S - 1) * SR_D, seed)) {
+}
+
+static int sr_step_extend(const @PREFIX@_search_params* P, const @PREFIX@_search_tree* tree, sr_step* step) {
+  if (step->near < 0) return 0;
+  return sr_extend(P, tree, tree->nodes + step->near * SR_D, step->seed, step->states, step->torque);
+}
+
+/* Add the new node if its edge is valid (and a connection step made progress); then keep the
+   closest pair up to date: only a node closer than the best pair matters, so the query of the
+   other tree is bounded by it. */
+static int sr_step_finish(const @PREFIX@_search_params* P, @PREFIX@_search_tree* tree, @PREFIX@_search_tree* other,
+                          int t, sr_step* step, @PREFIX@_search_state* st) {
+  const double* node = step->states + (SR_S - 1) * SR_D;
+  long long i, j, near = step->near;
+  double dist;
+  step->added = -1;
+  if (near < 0) return 0;
+  if (!sr_valid_edge(P, tree->nodes + near * SR_D, step->states)) { st->rejected++; return 0; }
+  if (step->target >= 0 && !sr_progress(P, tree->scaled + near * SR_D, node, step->seed)) {
     st->stalled++;
     return 0;
   }
   if (tree->count >= tree->capacity) return 2;
   i = tree->count++;
-  memcpy(tree->nodes + i * SR_D, states + (SR_S - 1) * SR_D, sizeof(double) * SR_D);
-  memcpy(tree->edges + i * SR_S * SR_D, states, sizeof(double) * SR_S * SR_D);
-  memcpy(tree->torques + i * SR_NJ, torque, sizeof(double) * SR_NJ);
+  memcpy(tree->nodes + i * SR_D, node, sizeof(double) * SR_D);
+  memcpy(tree->edges + i * SR_S * SR_D, step->states, sizeof(double) * SR_S * SR_D);
+  memcpy(tree->torques + i * SR_NJ, step->torque, sizeof(double) * SR_NJ);
   tree->parent[i] = near;
   sr_index_new_nodes(tree, P->scale);
-  *added = i;
+  step->added = i;
+  if (other == 0) return 0;
+  j = sr_nearest(other, P->scale, node, -1, st->best, &dist);
+  if (j >= 0 && dist < st->best) {
+    st->best = dist;
+    st->pair[t] = i;
+    st->pair[1 - t] = j;
+  }
   return 0;
 }
 
@@ -489,34 +525,34 @@ CASADI_SYMBOL_EXPORT int @PREFIX@_grow_birrt(const @PREFIX@_search_params* P, @P
                                              const double* samples1) {
   @PREFIX@_search_tree* trees[2];
   const double* samples[2];
-  long long it, added;
-  int t, rc;
+  sr_step steps[2];
   double seed[SR_D];
+  long long it;
+  int t, rc;
   trees[0] = t0; trees[1] = t1;
   samples[0] = samples0; samples[1] = samples1;
   sr_index_new_nodes(t0, P->scale);     /* the roots, on the first call */
   sr_index_new_nodes(t1, P->scale);
   for (it = first; it < first + count; ++it) {
-    int connect = (it + 1) % P->connect_every == 0;
-    for (t = 0; t < 2; ++t) {
-      if (connect) {
+    if ((it + 1) % P->connect_every == 0) {
+      /* Each tree toward the other's end of the closest pair, which tree 0's step may change. */
+      for (t = 0; t < 2; ++t) {
         memcpy(seed, trees[1 - t]->nodes + st->pair[1 - t] * SR_D, sizeof(double) * SR_D);
-      } else {
-        memcpy(seed, samples[t], sizeof(double) * SR_D);
+        sr_step_start(P, trees[t], steps + t, seed, st->pair[1 - t], st->pair[t], st);
+        if ((rc = sr_step_extend(P, trees[t], steps + t))) return rc;
+        if ((rc = sr_step_finish(P, trees[t], trees[1 - t], t, steps + t, st))) return rc;
+      }
+    } else {
+      /* Random seeds: tree 1's step does not depend on tree 0's, so both extensions run first.
+         The result is the same as one tree after the other. */
+      for (t = 0; t < 2; ++t) {
+        sr_step_start(P, trees[t], steps + t, samples[t], -1, -1, st);
         samples[t] += SR_D;
       }
-      if ((rc = sr_grow(P, trees[t], seed, connect ? st->pair[1 - t] : -1, connect ? st->pair[t] : -1, st,
-                         &added))) return rc;
-      if (added >= 0) {
-        /* Only a node closer than the best pair matters: the query is bounded by it. */
-        double dist;
-        long long j = sr_nearest(trees[1 - t], P->scale, trees[t]->nodes + added * SR_D, -1, st->best, &dist);
-        if (j >= 0 && dist < st->best) {
-          st->best = dist;
-          st->pair[t] = added;
-          st->pair[1 - t] = j;
-        }
-      }
+      for (t = 0; t < 2; ++t)
+        if ((rc = sr_step_extend(P, trees[t], steps + t))) return rc;
+      for (t = 0; t < 2; ++t)
+        if ((rc = sr_step_finish(P, trees[t], trees[1 - t], t, steps + t, st))) return rc;
     }
   }
   return 0;
@@ -533,21 +569,24 @@ CASADI_SYMBOL_EXPORT int @PREFIX@_grow_rrt(const @PREFIX@_search_params* P, @PRE
   casadi_int iw[@SZ_IW@];
   const casadi_real* arg[@SZ_ARG@];
   casadi_real* res[@SZ_RES@];
-  long long it, added;
+  sr_step step;
+  long long it;
   int i, rc;
   for (i = 0; i < @SZ_ARG@; ++i) arg[i] = 0;
   for (i = 0; i < @SZ_RES@; ++i) res[i] = 0;
   sr_index_new_nodes(tree, P->scale);
   for (it = 0; it < count; ++it, samples += SR_D) {
-    if ((rc = sr_grow(P, tree, samples, -1, -1, st, &added))) return rc;
-    if (added >= 0) {
-      const double* node = tree->nodes + added * SR_D;
+    sr_step_start(P, tree, &step, samples, -1, -1, st);
+    if ((rc = sr_step_extend(P, tree, &step))) return rc;
+    if ((rc = sr_step_finish(P, tree, 0, 0, &step, st))) return rc;
+    if (step.added >= 0) {
+      const double* node = tree->nodes + step.added * SR_D;
       double dang, d;
       arg[0] = node; arg[1] = node + 1; arg[2] = P->com; res[0] = tip;
       if (@PREFIX@_tip_pose(arg, res, iw, w, 0)) return 1;
       dang = remainder(tip[2] - goal[2], 2.0 * M_PI);
       d = goal[3] * hypot(tip[0] - goal[0], tip[1] - goal[1]) + goal[4] * fabs(dang);
-      if (d < st->best) { st->best = d; st->pair[0] = added; }
+      if (d < st->best) { st->best = d; st->pair[0] = step.added; }
     }
   }
   return 0;
