@@ -55,13 +55,12 @@ class _KernelTree:
         dim = tree.nodes.shape[1]
         self.scaled = np.empty_like(tree.nodes)
         self.order = np.empty(cap, dtype=np.int64)
-        blocks, block_rows, kd_nodes = (_ll(), _ll(), _ll())
-        sizes(cap, ctypes.byref(blocks), ctypes.byref(block_rows), ctypes.byref(kd_nodes))
+        blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
+        sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
         blocks = blocks.value
         self.points = np.empty((blocks * block_rows.value, dim))
         self.perm = np.empty(blocks * block_rows.value, dtype=np.int64)
-        # struct sr_kd_node: left, right, block, n, axis (int64), split and a bounding box (double).
-        self.kd = np.empty((kd_nodes.value, 6 + 2 * dim))
+        self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
         self.c = struct_type(count=tree.count, capacity=cap, nodes=_addr(tree.nodes), parent=_addr(tree.parent),
                              edges=_addr(tree.edges), torques=_addr(tree.torques), scaled=_addr(self.scaled),
                              order=_addr(self.order), points=_addr(self.points), perm=_addr(self.perm),
@@ -100,7 +99,7 @@ class SearchKernel:
                               connect_every=connect_every, min_progress=min_progress, extension=0 if combos is None else 1,
                               combos=_addr(self._combos), n_combos=len(self._combos))
         sizes = getattr(model.lib, f"{model.robot.c_name}_search_sizes")
-        sizes.argtypes = [_ll, _p, _p, _p]
+        sizes.argtypes = [_ll, _p, _p, _p, _p]
         sizes.restype = None
         self.trees = [_KernelTree(CTree, sizes, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
         self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0,

@@ -19050,12 +19050,13 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_search_uses_sse2(void) {
 }
 
 /* The k-d tree arrays a search tree of `capacity` nodes needs (planner/search_kernel.py
-   allocates them): leaf blocks, rows per block and k-d nodes (inner nodes and leaves). */
+   allocates them): leaf blocks, rows per block, k-d nodes (inner nodes and leaves) and their size. */
 CASADI_SYMBOL_EXPORT void cbk_pan_planar_3dof_search_sizes(long long capacity, long long* blocks, long long* block_rows,
-                                               long long* kd_nodes) {
+                                               long long* kd_nodes, long long* kd_node_bytes) {
   *blocks = capacity / (SR_BUILD_LEAF / 2) + 2;
   *block_rows = SR_LEAF;
   *kd_nodes = 2 * *blocks;
+  *kd_node_bytes = (long long)sizeof(struct sr_kd_node);
 }
 
 static void sr_box_reset(struct sr_kd_node* n) {
