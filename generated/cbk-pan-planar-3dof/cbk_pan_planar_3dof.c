@@ -18947,8 +18947,9 @@ CASADI_SYMBOL_EXPORT int cbk_pan_planar_3dof_valid_configurations(
    step 5) once.  Every connect_every-th iteration a tree's seed is the other tree's node of the
    closest cross-tree pair; otherwise the next of the random samples drawn by the caller (NumPy,
    so a run is reproducible from its seed).  Nearest neighbours (Eq. 21, scaled coordinates) come
-   from an incremental k-d tree per search tree; each accepted node is queried against the other
-   tree to keep the closest pair up to date.  The extension is the PVM (cbk_pan_planar_3dof_extend_pvm) or
+   from a k-d tree per search tree, grown by insertion; each accepted node is queried against the
+   other tree to keep the closest pair up to date, and a connection step's node is kept only if it
+   made progress toward its target.  The extension is the PVM (cbk_pan_planar_3dof_extend_pvm) or
    the torque permutation (all combinations through cbk_pan_planar_3dof_propagate, the one closest to the
    seed kept); an edge is accepted if its states, and linear interpolations between consecutive
    ones no coarser than `resolution`, are valid (cbk_pan_planar_3dof_valid_configurations).
@@ -18999,7 +19000,7 @@ typedef struct {                    /* mirrored by planner/search_kernel.py */
   struct sr_kd_node* kd;            /* kd_capacity entries */
   long long kd_capacity;            /* at least 2 block_capacity */
   long long indexed;                /* nodes [0, indexed) are in the k-d tree */
-  long long rebuild_at;             /* rebuilt balanced when `indexed` reaches it */
+  long long rebuild_at;             /* rebuilt balanced when `indexed` reaches it (4x the last) */
   long long root;                   /* -1: empty */
   long long kd_used, blocks_used;
   long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
@@ -19030,7 +19031,7 @@ typedef struct {
   long long stalled;                /* connection steps whose node was dropped: too little progress */
 } cbk_pan_planar_3dof_search_state;
 
-/* ---- k-d tree: bucketed, grown by insertion, rebuilt balanced whenever it has doubled ----
+/* ---- k-d tree: bucketed, grown by insertion, rebuilt balanced whenever it has quadrupled ----
    A new node descends to its leaf, widening the bounding boxes on the way; a leaf that overflows
    is split at the median of its widest side.  Every node keeps the bounding box of its rows, the
    pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at least half of that), so
@@ -19280,9 +19281,10 @@ static void sr_kd_search(const cbk_pan_planar_3dof_search_tree* t, long long id,
   }
 }
 
-/* Nearest node to x (unscaled): `best` >= 0 is a node known to be at most as far as the nearest
-   one, else -1 with `bound` a distance it is known to be closer than (INFINITY if none is); returns
-   its index (-1 if there is none), the distance in *dist.  A close start prunes most of the tree. */
+/* Nearest node to x (unscaled), ties to the lowest index; returns it (-1 if there is none) and
+   its distance in *dist.  The search starts from node `best` if it is >= 0 (any node: the closer
+   to x, the more of the tree is pruned), else from the distance `bound` (INFINITY for none): a
+   node is then found only if it is closer than that. */
 static long long sr_nearest(const cbk_pan_planar_3dof_search_tree* t, const double* scale, const double* x, long long best,
                             double bound, double* dist) {
   double xs[SR_D], d2;
