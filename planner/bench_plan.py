@@ -5,9 +5,11 @@ and final tip errors, search time per iteration and its ratio to the compiled pr
 kernel's batched cost for two extensions (measured in the same run).
 
 That floor is measured where the search extends: from nodes of the runs' own trees, toward
-random seeds.  The cost of an extension depends on the configuration (the sines and cosines of
-large angles take longer), and a node at rest at Scenario A's start, where an earlier version
-measured it, costs about 30 % less than the trees' nodes; that figure is printed too.
+random seeds.  From one node (Scenario A's start at rest, where an earlier version measured it)
+an extension costs about 30 % less: sin and cos take a different branch for each range of their
+argument, and only when the joint angles stay close together (within ±0.3 rad, measured) does the
+branch predictor always guess right; across the joint limits, as in the trees, it does not.
+That figure is printed too.
 """
 from __future__ import annotations
 
@@ -56,7 +58,8 @@ def _kernel_floor_us(scenario_path, nodes: np.ndarray | None = None) -> float:
     else:
         seeds = StateSpace.for_scenario(sc).sample(rng, len(nodes))[:, :model.n + 1]
     gains = PVMExtender(model, sc.settings, +1).gains
-    best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(5))
+    # The least of 20 batches: a shared machine slows some of them down, never speeds one up.
+    best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(20))
     return 2 * best / len(nodes) * 1e6
 
 
