@@ -273,16 +273,21 @@ def _smooth(model, scenario, validator, com, points):
     lo, hi = goal.sat_angle_range
     keep_range = lo <= state["sat"][-1] <= hi
 
-    def acceptable(candidate, i):
-        inc = model.fn["sat_angle_increment"].batch(candidate[i:-1], candidate[i + 1:])
-        sat = np.concatenate([state["sat"][:i + 1], state["sat"][i] + np.cumsum(inc)])
+    def acceptable(candidate, i, j):
+        # Only the segments from point i to point j moved.  The satellite-angle increment of a
+        # segment depends on its joint path alone, so every later point turns by the same angle.
+        inc = model.fn["sat_angle_increment"].batch(candidate[i:j], candidate[i + 1:j + 1])
+        moved = state["sat"][i] + np.cumsum(inc)
+        sat = np.concatenate([state["sat"][:i + 1], moved, state["sat"][j + 1:] + (moved[-1] - state["sat"][j])])
         err = tip_errors(model, com, sat[-1], candidate[-1], goal)
         if err["tip_position_error_m"] > pos_limit or err["tip_angle_error_rad"] > ang_limit:
             return False
         if keep_range and not lo <= sat[-1] <= hi:
             return False
-        if not validator.valid_path(np.column_stack([sat[i:], candidate[i:]])):
-            return False
+        # The moved window first (where most moves fail), then the turned rest of the path.
+        for a, b in ((i, j + 1), (j, len(sat))):
+            if b - a > 1 and not validator.valid_path(np.column_stack([sat[a:b], candidate[a:b]])):
+                return False
         state["sat"] = sat
         return True
 

@@ -28,11 +28,11 @@ def cosine_resample(q: np.ndarray, n_points: int) -> np.ndarray:
 
 
 def shortcut(q: np.ndarray, window: int, sweeps: int,
-             acceptable: Callable[[np.ndarray, int], bool]) -> tuple[np.ndarray, int]:
+             acceptable: Callable[[np.ndarray, int, int], bool]) -> tuple[np.ndarray, int]:
     """Move the points between i and i+z onto the straight line from point i to point i+z,
     sweeping from the start to the end, `sweeps` times or until a sweep changes nothing.
-    ``acceptable(candidate, i)`` decides each move (points before i are unchanged).
-    Returns the new path and the number of accepted moves."""
+    ``acceptable(candidate, i, i + z)`` decides each move (only points strictly between i and
+    i + z differ from the current path).  Returns the new path and the number of accepted moves."""
     q = np.array(q, dtype=float)
     z = int(window)
     if z < 2 or len(q) <= z:
@@ -49,11 +49,11 @@ def shortcut(q: np.ndarray, window: int, sweeps: int,
                 continue
             frac = (np.cumsum(seg)[:-1] / total)[:, None]
             line = q[i] + frac * (q[i + z] - q[i])
-            if np.allclose(line, q[i + 1:i + z], atol=1e-9, rtol=0):
+            if np.abs(line - q[i + 1:i + z]).max() <= 1e-9:
                 continue
             candidate = q.copy()
             candidate[i + 1:i + z] = line
-            if acceptable(candidate, i):
+            if acceptable(candidate, i, i + z):
                 q = candidate
                 changed += 1
         accepted += changed

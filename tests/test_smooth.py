@@ -22,9 +22,9 @@ def test_cosine_resample_keeps_the_ends_and_spaces_by_the_cosine_law():
 
 def test_shortcut_straightens_within_the_window_only_where_acceptable():
     q = _corner_path()
-    straight, moves = shortcut(q, 10, 5, lambda cand, i: True)
+    straight, moves = shortcut(q, 10, 5, lambda cand, i, j: True)
     assert moves > 0 and np.allclose(straight[0], q[0]) and np.allclose(straight[-1], q[-1])
-    untouched, none = shortcut(q, 10, 5, lambda cand, i: False)
+    untouched, none = shortcut(q, 10, 5, lambda cand, i, j: False)
     assert none == 0 and np.array_equal(untouched, q)
 
 
