@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline, PPoly
 
 from .model import Model
 from .trajectory import Trajectory
@@ -15,14 +16,24 @@ from .trajectory import Trajectory
 __all__ = ["simulate_full"]
 
 
+def _joint_motion(spline: CubicSpline) -> PPoly:
+    """(q, dq, ddq)(t) of a cubic spline as one piecewise polynomial: one evaluation per
+    right-hand side instead of three (the integrator evaluates it tens of thousands of times)."""
+    parts = [spline, spline.derivative(1), spline.derivative(2)]
+    degree = spline.c.shape[0]
+    coeffs = [np.concatenate([np.zeros((degree - p.c.shape[0],) + p.c.shape[1:]), p.c]) for p in parts]
+    return PPoly(np.concatenate(coeffs, axis=2), spline.x)
+
+
 def simulate_full(model: Model, com, traj: Trajectory, rtol: float = 1e-10, atol: float = 1e-10) -> dict:
     n = model.n
-    spline = traj.spline
     inverse, full_fd = model.fn["inverse_dynamics"], model.fn["full_forward_dynamics"]
     zero_acc = np.zeros(2)
+    motion = _joint_motion(traj.spline)
 
     def rhs(t, y):
-        u = inverse(spline(t), spline(t, 1), spline(t, 2))
+        q_dq_ddq = motion(t)
+        u = inverse(q_dq_ddq[:n], q_dq_ddq[n:2 * n], q_dq_ddq[2 * n:])
         return np.concatenate([y[n + 3:], full_fd(y[:n + 3], y[n + 3:], u, zero_acc)])
 
     sat0 = float(traj.sat_angle[0])
