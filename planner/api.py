@@ -293,9 +293,11 @@ def _smooth(model, scenario, validator, com, points):
 
     s = scenario.settings
     # A path resampled more densely than smooth_points (see _resample_collision_free) gets a
-    # proportionally wider window: the same shortcuts in path length, at the same number of checks.
-    window = max(s.smooth_window, s.smooth_window * len(points) // s.smooth_points)
-    return shortcut(points, window, s.smooth_sweeps, acceptable)
+    # proportionally wider window and stride: the same shortcuts in path length, at the same
+    # number of trials.
+    dense = max(1, len(points) // s.smooth_points)
+    window = max(s.smooth_window, s.smooth_window * dense)
+    return shortcut(points, window, s.smooth_sweeps, acceptable, stride=dense)
 
 
 def _round_corners(model, scenario, validator, points):

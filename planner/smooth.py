@@ -28,9 +28,10 @@ def cosine_resample(q: np.ndarray, n_points: int) -> np.ndarray:
 
 
 def shortcut(q: np.ndarray, window: int, sweeps: int,
-             acceptable: Callable[[np.ndarray, int, int], bool]) -> tuple[np.ndarray, int]:
+             acceptable: Callable[[np.ndarray, int, int], bool], stride: int = 1) -> tuple[np.ndarray, int]:
     """Move the points between i and i+z onto the straight line from point i to point i+z,
-    sweeping from the start to the end, `sweeps` times or until a sweep changes nothing.
+    sweeping from the start to the end (i advancing by `stride`), `sweeps` times or until a sweep
+    changes nothing.
     ``acceptable(candidate, i, i + z)`` decides each move (only points strictly between i and
     i + z differ from the current path).  Returns the new path and the number of accepted moves."""
     q = np.array(q, dtype=float)
@@ -40,7 +41,7 @@ def shortcut(q: np.ndarray, window: int, sweeps: int,
     accepted = 0
     for _ in range(sweeps):
         changed = 0
-        for i in range(0, len(q) - z):
+        for i in range(0, len(q) - z, max(1, int(stride))):
             # The paper spaces the moved points evenly (j/z); we keep their arc-length fractions
             # instead, so the cosine spacing (and with it the smooth timing) survives.
             seg = np.linalg.norm(np.diff(q[i:i + z + 1], axis=0), axis=1)
