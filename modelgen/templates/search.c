@@ -435,22 +435,19 @@ static int sr_valid_edge(const @PREFIX@_search_params* P, const double* start, c
   return 1;
 }
 
-/* Does the new node get closer to the target than near (scaled) was, by the fraction
-   P->min_progress of its distance?  A connection step that does not would start a chase: the
-   two trees growing side by side at a constant distance, node after node. */
+/* Does the new node get closer to the target than near was, by the fraction P->min_progress of
+   its distance (near and target given by their scaled rows)?  A connection step that does not
+   would start a chase: the two trees growing side by side at a constant distance, node after node. */
 static int sr_progress(const @PREFIX@_search_params* P, const double* near_scaled, const double* node,
-                       const double* target) {
-  double xs[SR_D], ns[SR_D], keep = 1.0 - P->min_progress;
+                       const double* target_scaled) {
+  double ns[SR_D], keep = 1.0 - P->min_progress;
   int k;
-  for (k = 0; k < SR_D; ++k) {
-    xs[k] = target[k] * P->scale[k];
-    ns[k] = node[k] * P->scale[k];
-  }
-  return sr_dist2(ns, xs) <= keep * keep * sr_dist2(near_scaled, xs);
+  for (k = 0; k < SR_D; ++k) ns[k] = node[k] * P->scale[k];
+  return sr_dist2(ns, target_scaled) <= keep * keep * sr_dist2(near_scaled, target_scaled);
 }
 
-/* One extension of a tree, in three stages (so that two trees' extensions can run back to
-   back, while the propagation's code is still in the instruction cache). */
+/* One extension of a tree, in three stages, so that the two trees' random-seed extensions can run
+   back to back (the same result as one tree after the other). */
 typedef struct {
   const double* seed;
   long long target;                 /* >= 0: a connection step toward this node of the other tree */
@@ -497,7 +494,8 @@ static int sr_step_finish(const @PREFIX@_search_params* P, @PREFIX@_search_tree*
   step->added = -1;
   if (near < 0) return 0;
   if (!sr_valid_edge(P, tree->nodes + near * SR_D, step->states)) { st->rejected++; return 0; }
-  if (step->target >= 0 && !sr_progress(P, tree->scaled + near * SR_D, node, step->seed)) {
+  if (step->target >= 0 &&
+      !sr_progress(P, tree->scaled + near * SR_D, node, other->scaled + step->target * SR_D)) {
     st->stalled++;
     return 0;
   }
