@@ -110,7 +110,7 @@ def register(sub, repo: Path) -> None:
     c.add_argument("--feedforward", action="store_true", help="add the planned inverse-dynamics torque")
     c.add_argument("--settle", type=_number(float, 0, what="a non-negative number (s)"), default=0.0,
                    help="s of holding the final reference before the final pose is taken")
-    c.add_argument("--substeps", type=_number(int, 1, what="an integer >= 1"),
+    c.add_argument("--substeps", type=_number(int, 1, below=1001, what="an integer in [1, 1000]"),
                    default=SimulationOptions.substeps, help="RK4 steps of the plant per control period")
     p.set_defaults(func=lambda args: run_simulate(args, repo))
 

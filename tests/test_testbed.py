@@ -263,6 +263,7 @@ BAD = {
     "mass error of 100 %": (lambda c, t: c, ["--mass-error", "100"], ("--mass-error", "[0, 100)")),
     "negative drift": (lambda c, t: c, ["--drift=-1e-4"], ("--drift", "non-negative")),
     "bad direction": (lambda c, t: c, ["--drift-direction", "north"], ("--drift-direction", "'random'")),
+    "too many substeps": (lambda c, t: c, ["--substeps", "1001"], ("--substeps", "[1, 1000]")),
 }
 
 
