@@ -80,7 +80,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
         scenario = with_settings(scenario, overrides, "plan()")
     s = scenario.settings
     model = model or load_model(scenario.robot.path)
-    reference = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin)
+    reference = CollisionChecker.for_scenario(scenario)
     checker = CompiledChecker(model, reference)
     start_q = np.asarray(scenario.start.joints)
     com = model.system_com(scenario.start.sat_angle, start_q)
@@ -95,7 +95,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     # The start itself may be closer than that (Scenario A's is, by 0.7 mm): then the padding is
     # what the start allows (bisection), else tree 1 could not leave it.
     extra = _start_slack(model, scenario, start_q, com, SEARCH_EXTRA_MARGIN)
-    search_reference = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin + extra)
+    search_reference = CollisionChecker.for_scenario(scenario, extra)
     search_checker = CompiledChecker(model, search_reference)
     t_start = time.perf_counter()
     rng = np.random.default_rng(s.seed)
@@ -125,8 +125,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     if smooth and s.smooth_sweeps > 0:
         # Shortcut against obstacles inflated a little more than the margin: the timing spline
         # passes within millimetres of the straight segments that the shortcutting checks.
-        strict = CompiledChecker(model, CollisionChecker(scenario.robot, scenario.obstacles,
-                                                         scenario.margin + SMOOTHING_EXTRA_MARGIN))
+        strict = CompiledChecker(model, CollisionChecker.for_scenario(scenario, SMOOTHING_EXTRA_MARGIN))
         points, moves = _smooth(model, scenario, EdgeValidator(model, strict, com, s.edge_resolution), com,
                                 resampled)
     t_smooth = time.perf_counter()
@@ -229,7 +228,7 @@ def _max_torque_fraction(model, traj) -> float:
 def _start_slack(model, scenario, start_q, com, most: float, steps: int = 12) -> float:
     """The largest extra margin up to `most` at which the start is still valid (90 % of it)."""
     def valid(extra):
-        ref = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin + extra)
+        ref = CollisionChecker.for_scenario(scenario, extra)
         return bool(ref.valid_configurations(model, np.array([scenario.start.sat_angle]), start_q[None, :], com)[0])
 
     if valid(most):
@@ -296,7 +295,7 @@ def _smooth(model, scenario, validator, com, points):
     # proportionally wider window and stride: the same shortcuts in path length, at the same
     # number of trials.
     dense = max(1, len(points) // s.smooth_points)
-    window = max(s.smooth_window, s.smooth_window * dense)
+    window = s.smooth_window * dense
     return shortcut(points, window, s.smooth_sweeps, acceptable, stride=dense)
 
 

@@ -11,12 +11,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .collision import CollisionChecker
-from .extend import EdgeValidator, PVMExtender, TorquePermutationExtender
+from .extend import PVMExtender, TorquePermutationExtender
 from .model import Model
 from .scenario import Scenario
 from .space import StateSpace
 from .tree import Tree
+from .validity import CompiledChecker
 
 __all__ = ["TreeSearchResult", "grow_birrt", "grow_rrt", "RRT_XI"]
 
@@ -37,14 +37,13 @@ def _make_extender(kind: str, model: Model, scenario: Scenario, space: StateSpac
     return PVMExtender(model, scenario.settings, direction)
 
 
-def _setup(model: Model, scenario: Scenario, checker, com, iterations: int | None):
-    """What every tree planner starts from: iteration count, space, start node, substeps, validator."""
+def _setup(model: Model, scenario: Scenario, iterations: int | None):
+    """What every tree planner starts from: iteration count, space, start node, substeps."""
     s = scenario.settings
     iterations = s.iterations if iterations is None else iterations
     start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
     substeps = model.fn["propagate"].outputs[0][1]
-    validator = EdgeValidator(model, checker, com, s.edge_resolution)
-    return iterations, StateSpace.for_scenario(scenario), start, substeps, validator
+    return iterations, StateSpace.for_scenario(scenario), start, substeps
 
 
 def sample_blocks(space: StateSpace, rng: np.random.Generator, iterations: int, block: int, connect_every: int):
@@ -58,15 +57,15 @@ def sample_blocks(space: StateSpace, rng: np.random.Generator, iterations: int, 
         yield first, len(it), seeds[:, 0], seeds[:, 1]
 
 
-def start_birrt(model: Model, scenario: Scenario, checker, com, peps, iterations: int | None):
-    """Both trees, the extenders and the closest pair before the first iteration."""
-    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
+def start_birrt(model: Model, scenario: Scenario, peps, iterations: int | None):
+    """Both trees and the closest pair before the first iteration."""
+    iterations, space, start, substeps = _setup(model, scenario, iterations)
     trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
     d0, j0 = trees[1].nearest(start[None, :])
-    return iterations, space, trees, validator, (0, int(j0[0])), float(d0[0])
+    return iterations, space, trees, (0, int(j0[0])), float(d0[0])
 
 
-def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
+def grow_birrt(model: Model, scenario: Scenario, checker: CompiledChecker, com: np.ndarray,
                peps: np.ndarray, rng: np.random.Generator, *, extension: str = "pvm",
                iterations: int | None = None, progress=None) -> TreeSearchResult:
     """BiRRT (paper Algorithm 1) in the compiled search kernel, one block of iterations per call;
@@ -74,7 +73,7 @@ def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com:
     from .search_kernel import SearchKernel
 
     s = scenario.settings
-    iterations, space, trees, _, pair, best = start_birrt(model, scenario, checker, com, peps, iterations)
+    iterations, space, trees, pair, best = start_birrt(model, scenario, peps, iterations)
     combos = TorquePermutationExtender(model, s, space, +1).combos if extension == "torque" else None
     kernel = SearchKernel(model, checker, com, trees, scale=space.scale, resolution=s.edge_resolution,
                           connect_every=s.connect_every, min_progress=s.connect_min_progress, dt=s.dt,
@@ -88,9 +87,9 @@ def grow_birrt(model: Model, scenario: Scenario, checker: CollisionChecker, com:
     return TreeSearchResult(trees=trees, pair=kernel.pair, distance=kernel.best, stats=stats)
 
 
-def start_rrt(model: Model, scenario: Scenario, checker, com, iterations: int | None):
+def start_rrt(model: Model, scenario: Scenario, com, iterations: int | None):
     """The RRT's tree and the Cartesian distance D (paper Eq. 35) of nodes to the goal pose."""
-    iterations, space, start, substeps, validator = _setup(model, scenario, checker, com, iterations)
+    iterations, space, start, substeps = _setup(model, scenario, iterations)
     tree = Tree(space, start, iterations, substeps, +1)
     goal_xy, goal_angle = np.asarray(scenario.goal.tip_position), scenario.goal.tip_angle
 
@@ -99,10 +98,10 @@ def start_rrt(model: Model, scenario: Scenario, checker, com, iterations: int | 
         dang = np.angle(np.exp(1j * (tip[:, 2] - goal_angle)))
         return xi[0] * np.linalg.norm(tip[:, :2] - goal_xy, axis=1) + xi[1] * np.abs(dang)
 
-    return iterations, space, tree, validator, cartesian_distance
+    return iterations, space, tree, cartesian_distance
 
 
-def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: np.ndarray,
+def grow_rrt(model: Model, scenario: Scenario, checker: CompiledChecker, com: np.ndarray,
              rng: np.random.Generator, *, iterations: int | None = None, progress=None) -> TreeSearchResult:
     """RRT PVM: one tree from the start; the delivered node minimises the Cartesian
     D = ξ1 ‖Δd_tip‖ + ξ2 |Δθ_tip| (paper Eq. 35).  The final satellite angle is not constrained.
@@ -111,7 +110,7 @@ def grow_rrt(model: Model, scenario: Scenario, checker: CollisionChecker, com: n
     from .search_kernel import SearchKernel
 
     s = scenario.settings
-    iterations, space, tree, _, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
+    iterations, space, tree, cartesian_distance = start_rrt(model, scenario, com, iterations)
     best = float(cartesian_distance(tree.nodes[:1])[0])
     kernel = SearchKernel(model, checker, com, [tree], scale=space.scale, resolution=s.edge_resolution,
                           connect_every=s.connect_every, min_progress=0.0, dt=s.dt, pair=(0, -1), best=best,

@@ -194,8 +194,9 @@ class CollisionChecker:
                 f"margin={self.margin:g})")
 
     @classmethod
-    def for_scenario(cls, scenario) -> "CollisionChecker":
-        return cls(scenario.robot, scenario.obstacles, scenario.margin)
+    def for_scenario(cls, scenario, extra: float = 0.0) -> "CollisionChecker":
+        """The scenario's robot and obstacles, at its margin plus `extra`."""
+        return cls(scenario.robot, scenario.obstacles, scenario.margin + extra)
 
     # -- argument handling ---------------------------------------------------------------------
     def _states(self, sat_angle, points):

@@ -404,7 +404,7 @@ def refine_path(model: Model, scenario, points: np.ndarray, sat0: float, com, *,
     w = n + 1                                                       # x: (q_k, Θ_k) for k = 0..K-1, then lines
     nw = w * K
     sat_plan = satellite_angles(model, sat0, q_plan)
-    checker = CollisionChecker(scenario.robot, scenario.obstacles, scenario.margin)
+    checker = CollisionChecker.for_scenario(scenario)
     validator = EdgeValidator(model, CompiledChecker(model, checker), com, s.edge_resolution)
     geom, pairs = _waypoint_geometry(model, checker, com)
     P = geom.size2_out(0)

@@ -88,7 +88,6 @@ class SearchKernel:
         self._fn_rrt = getattr(model.lib, f"{model.robot.c_name}_grow_rrt")
         self._fn_rrt.argtypes = [_p, _p, _p, _ll, _p, _p]
         self._fn_rrt.restype = ctypes.c_int
-        self.dim = dim
         # Arrays the parameter struct points into: kept alive by this object.
         self._limits = np.ascontiguousarray(checker.limits, dtype=float)
         self._obstacles = np.ascontiguousarray(checker.obstacles, dtype=float).reshape(-1, 6)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .extend import EdgeValidator
 from .birrt import RRT_XI, TreeSearchResult, _make_extender, sample_blocks, start_birrt, start_rrt
 
 __all__ = ["grow_birrt_reference", "grow_rrt_reference"]
@@ -17,9 +18,10 @@ __all__ = ["grow_birrt_reference", "grow_rrt_reference"]
 def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension: str = "pvm",
                          iterations: int | None = None) -> TreeSearchResult:
     s = scenario.settings
-    iterations, space, trees, validator, pair, best = start_birrt(model, scenario, checker, com, peps, iterations)
+    iterations, space, trees, pair, best = start_birrt(model, scenario, peps, iterations)
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
     pair = list(pair)
-    extenders = [_make_extender("torque" if extension == "torque" else "pvm", model, scenario, space, d)
+    extenders = [_make_extender(extension, model, scenario, space, d)
                  for d in (+1, -1)]
     stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0}
     keep = 1.0 - s.connect_min_progress
@@ -63,7 +65,8 @@ def grow_birrt_reference(model, scenario, checker, com, peps, rng, *, extension:
 
 def grow_rrt_reference(model, scenario, checker, com, rng, *, iterations: int | None = None) -> TreeSearchResult:
     s = scenario.settings
-    iterations, space, tree, validator, cartesian_distance = start_rrt(model, scenario, checker, com, iterations)
+    iterations, space, tree, cartesian_distance = start_rrt(model, scenario, com, iterations)
+    validator = EdgeValidator(model, checker, com, s.edge_resolution)
     extender = _make_extender("pvm", model, scenario, space, +1)
     best_i, best = 0, float(cartesian_distance(tree.nodes[:1])[0])
     stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0}
