@@ -101,8 +101,7 @@ def run_bench(args, repo: Path) -> int:
             command = shlex.join(["spacerrt", "bench", "--tables-only", "--out", str(out)]
                                  + (["--no-plots"] if args.no_plots else []))
             written = write_tables(out, command=command, plots=not args.no_plots)
-            print(f"bench: {written['reports']} run reports -> {written['tables']}, {written['csv']}"
-                  + (f", {len(written['plots'])} plots in {out / 'plots'}" if written["plots"] else ""))
+            _say_written(written, out)
             return 0
         config = _config(args, repo)
         command = _canonical_command(config, out, args)
@@ -113,9 +112,13 @@ def run_bench(args, repo: Path) -> int:
         raise _user_error(str(exc)) from None
     print(f"bench: {len(summary.computed)} runs computed, {summary.skipped} already present, "
           f"{len(summary.failed)} failed, in {time.perf_counter() - t0:.1f} s")
-    print(f"bench: {written['reports']} run reports -> {written['tables']}, {written['csv']}"
-          + (f", {len(written['plots'])} plots in {out / 'plots'}" if written["plots"] else ""))
+    _say_written(written, out)
     if summary.failed:
         print(f"bench: {len(summary.failed)} runs failed (see above); a restart with the same --out retries them")
         return 1
     return 0
+
+
+def _say_written(written: dict, out: Path) -> None:
+    print(f"bench: {written['reports']} run reports -> {written['tables']}, {written['csv']}"
+          + (f", {len(written['plots'])} plots in {out / 'plots'}" if written["plots"] else ""))

@@ -22,7 +22,8 @@ import numpy as np
 
 from modelgen.spec import SpecError
 
-from .testbed import ENCODER_16BIT, PAPER_DRIFT, PAPER_DRIFT_DIRECTION_DEG, PlannedTrajectory, SimulationOptions
+from .testbed import (ENCODER_16BIT, PAPER_DRIFT, PAPER_DRIFT_DIRECTION_DEG, PlannedTrajectory, SimulationOptions,
+                      body_points)
 
 __all__ = ["register", "read_trajectory_csv", "run_simulate", "TrajectoryFileError", "csv_columns"]
 
@@ -392,10 +393,7 @@ def run_simulate(args, repo: Path) -> int:
     results = run_campaign(scenario.path, planned, options, runs=args.runs, seed=args.seed, workers=workers)
     metrics = [r.metrics for r in results]
     kp, ki, kd = pid_gains(model, planned.q[0], options.bandwidth)
-    zero = np.zeros(2)
-    rel = model.fn["joint_positions"].batch(planned.sat_angle, planned.q, zero) - \
-        model.fn["sat_position"].batch(planned.sat_angle, planned.q, zero)[:, None, :]
-    planned_points = rel + planned.sat_position[:, None, :]
+    planned_points = body_points(model, planned.sat_angle, planned.q, planned.sat_position)
     checker = CollisionChecker(robot, scenario.obstacles, scenario.margin)
     planned_clearance = float(checker.clearance(planned.sat_angle, planned_points).min()) if scenario.obstacles \
         else math.inf

@@ -77,16 +77,16 @@ def plot_against_iterations(reports, path: Path, title: str = "") -> Path:
     proper count against the iteration count, one line per planner."""
     fig = _figure(10.0, 7.0)
     axes = fig.subplots(2, 2)
-    panels = [(axes[0, 0], lambda r: r["raw"]["tip_position_error_m"], "tip position error (m), raw", True),
-              (axes[0, 1], lambda r: r["raw"]["tip_angle_error_rad"], "tip orientation error (rad), raw", True),
-              (axes[1, 0], lambda r: r["search_time_s"], "search time (s)", True)]
+    panels = [(axes[0, 0], lambda r: r["raw"]["tip_position_error_m"], "tip position error (m), raw"),
+              (axes[0, 1], lambda r: r["raw"]["tip_angle_error_rad"], "tip orientation error (rad), raw"),
+              (axes[1, 0], lambda r: r["search_time_s"], "search time (s)")]
     for planner, rs in _by_planner(reports):
         colour, marker = _style(planner)
         groups = defaultdict(list)
         for r in rs:
             groups[int(r["iterations"])].append(r)
         its = sorted(groups)
-        for ax, get, _, _ in panels:
+        for ax, get, _ in panels:
             vals = [np.array([_num(get(r)) for r in groups[n]]) for n in its]
             mean = np.array([v.mean() for v in vals])
             lo = mean - np.array([v.min() for v in vals])
@@ -95,10 +95,9 @@ def plot_against_iterations(reports, path: Path, title: str = "") -> Path:
                         linewidth=1.2, markersize=5, label=PLANNER_LABEL.get(planner, planner))
         axes[1, 1].plot(its, [sum(bool(r["success"]) for r in groups[n]) / len(groups[n]) * 100 for n in its],
                         color=colour, marker=marker, linewidth=1.2, label=PLANNER_LABEL.get(planner, planner))
-    for ax, _, label, log in panels:
+    for ax, _, label in panels:       # errors and times span decades
         ax.set_ylabel(label)
-        if log:
-            ax.set_yscale("log")
+        ax.set_yscale("log")
     axes[1, 1].set_ylabel("proper trajectories (%)")
     axes[1, 1].set_ylim(-5, 105)
     for ax in axes.flat:

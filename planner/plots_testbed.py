@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 from .plots import _apply_box, _draw_environment, _new_figure, _rectangle, _scene_box
+from .testbed import body_points
 
 __all__ = ["plot_tip_paths", "plot_tip_errors", "write_testbed_plots"]
 
@@ -26,20 +27,12 @@ def _run_colors(count: int):
     return [cmap(0.1 + 0.8 * i / max(1, count - 1)) for i in range(count)]
 
 
-def _planned_points(context, planned) -> np.ndarray:
-    model = context.model
-    zero = np.zeros(2)
-    rel = model.fn["joint_positions"].batch(planned.sat_angle, planned.q, zero) - \
-        model.fn["sat_position"].batch(planned.sat_angle, planned.q, zero)[:, None, :]
-    return rel + planned.sat_position[:, None, :]
-
-
 def plot_tip_paths(context, planned, runs, path: Path | str, *, title: str = "", dpi: int = 130) -> Path:
     """Left: the scene, the arm at the start and at the plan's end, the planned tip path and every
     run's executed tip path with its final point.  Right: the same around the goal, with the
     tolerance circle, the plan's final tip and every run's."""
     path = Path(path)
-    points = _planned_points(context, planned)
+    points = body_points(context.model, planned.sat_angle, planned.q, planned.sat_position)
     executed = [r.tip[:, :2] for r in runs]
     box = _scene_box(context, points, executed)
     lo, hi = box

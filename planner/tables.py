@@ -49,9 +49,7 @@ def _num(x) -> float:
     """A report number as float: JSON writes infinities as "inf"/"-inf" and NaN as null."""
     if x is None:
         return math.nan
-    if isinstance(x, str):
-        return float(x)     # "inf", "-inf"
-    return float(x)
+    return float(x)     # numbers, and the strings "inf", "-inf" of the CSV
 
 
 @dataclass(frozen=True)

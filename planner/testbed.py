@@ -255,14 +255,18 @@ def _planned_tip_at(planned: PlannedTrajectory, times: np.ndarray) -> np.ndarray
                             np.interp(inside, planned.t, angle)])
 
 
-def _points(model: Model, states: np.ndarray) -> np.ndarray:
-    """(K, n+2, 2) satellite CoM, joints, tip of the plant's states (geometry is never perturbed:
-    the points relative to the satellite CoM need no masses)."""
-    n = model.n
-    sat, q, r_s = states[:, 2], states[:, 3:3 + n], states[:, :2]
+def body_points(model: Model, sat_angle: np.ndarray, q: np.ndarray, sat_position: np.ndarray) -> np.ndarray:
+    """(K, n+2, 2) satellite CoM, joints, tip, placed by the satellite CoM's position (geometry is
+    never perturbed: the points relative to the satellite CoM need no masses)."""
     zero = np.zeros(2)
-    rel = model.fn["joint_positions"].batch(sat, q, zero) - model.fn["sat_position"].batch(sat, q, zero)[:, None, :]
-    return rel + r_s[:, None, :]
+    rel = model.fn["joint_positions"].batch(sat_angle, q, zero) - \
+        model.fn["sat_position"].batch(sat_angle, q, zero)[:, None, :]
+    return rel + np.asarray(sat_position)[:, None, :]
+
+
+def _points(model: Model, states: np.ndarray) -> np.ndarray:
+    """body_points of the plant's states (x_s, y_s, Θ, θ, ...)."""
+    return body_points(model, states[:, 2], states[:, 3:3 + model.n], states[:, :2])
 
 
 def simulate_run(model: Model, scenario, planned: PlannedTrajectory, options: SimulationOptions,
@@ -331,7 +335,7 @@ def simulate_run(model: Model, scenario, planned: PlannedTrajectory, options: Si
     # the nominal CoM reconstruction, which drift and parameter errors no longer obey).
     valid = bool(np.all(checker.valid_points(states[:, 2], points))
                  and np.all(checker.within_limits(states[:, 3:3 + n])))
-    metrics = _metrics(scenario, planned, options, disturbance, states, tip, planned_tip, clearance, q_ref,
+    metrics = _metrics(scenario, planned, disturbance, states, tip, planned_tip, clearance, q_ref,
                        saturated_ticks / (ticks + 1))
     metrics["valid"] = valid
     metrics.update(index=int(index), plant_build_s=build_s, loop_s=loop_s, wall_time_s=time.perf_counter() - t_wall)
@@ -339,7 +343,7 @@ def simulate_run(model: Model, scenario, planned: PlannedTrajectory, options: Si
                      planned_tip=planned_tip, metrics=metrics)
 
 
-def _metrics(scenario, planned, options, disturbance, states, tip, planned_tip, clearance, q_ref,
+def _metrics(scenario, planned, disturbance, states, tip, planned_tip, clearance, q_ref,
              saturated_fraction) -> dict:
     n = q_ref.shape[1]
     goal = scenario.goal
