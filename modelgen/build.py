@@ -33,7 +33,7 @@ from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 
-from .compile import build_stamp, compile_into, flags, generated_sources, kernel_sources
+from .compile import compile_into, flags, generated_sources, kernel_sources, stamp_matches
 from .errors import BuildError, FolderInUse
 from .settings import GAUSS_POINTS, GENERATOR_VERSION, RK4_SUBSTEPS
 from .spatial_spec import SpatialRobot
@@ -284,7 +284,7 @@ def _library_current(robot: Robot, root: Path | None) -> bool:
     if not lib.exists() or not stamp.exists():
         return False
     try:
-        return json.loads(stamp.read_text()) == build_stamp(robot, model_dir(robot, root))
+        return stamp_matches(robot, model_dir(robot, root), json.loads(stamp.read_text()))
     except json.JSONDecodeError:
         return False
 

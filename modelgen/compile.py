@@ -1,11 +1,17 @@
 """Compiling a model: the generated translation units (one per optimisation group,
 :data:`modelgen.settings.OPT_GROUPS`) and the hand-written kernels, in parallel, linked into the
-model's shared library; the build stamp that says when it must be compiled again."""
+model's shared library; the build stamp that says when it must be compiled again.
+
+The units a search calls in its inner loop are also compiled for this machine's CPU
+(:data:`modelgen.settings.NATIVE_FLAGS`, unless ``SPACERRT_PORTABLE_BUILD=1``); the stamp records
+the CPU, so a library built on another CPU (a shared file system) is compiled again, not run."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -13,9 +19,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .errors import BuildError
-from .settings import CFLAGS, KERNEL_OPT, OPT_GROUPS
+from .settings import CFLAGS, KERNEL_OPT, NATIVE_FLAGS, NATIVE_UNITS, OPT_GROUPS, PORTABLE_ENV
 
-__all__ = ["KERNELS", "COMPILER", "kernel_sources", "generated_sources", "compile_into", "build_stamp", "flags"]
+__all__ = ["KERNELS", "COMPILER", "kernel_sources", "generated_sources", "compile_into", "build_stamp", "flags",
+           "native_requested", "machine_flags", "cpu_fingerprint", "stamp_matches"]
 
 KERNELS = Path(__file__).resolve().parent / "kernels"
 COMPILER = "cc"
@@ -37,6 +44,38 @@ def flags() -> dict:
     return {"common": list(CFLAGS), "kernels": KERNEL_OPT, "generated": dict(OPT_GROUPS)}
 
 
+def native_requested() -> bool:
+    """Whether the hot units are to be compiled for this CPU (no ``SPACERRT_PORTABLE_BUILD=1``)."""
+    return os.environ.get(PORTABLE_ENV, "").strip().lower() not in ("1", "true", "yes", "on")
+
+
+@functools.cache
+def _compiler_accepts(options: tuple[str, ...]) -> bool:
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text("int probe(void) { return 0; }\n")
+        proc = subprocess.run([COMPILER, *options, "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
+                              capture_output=True)
+        return proc.returncode == 0
+
+
+def machine_flags() -> list[str]:
+    """The flags the hot units get on this machine: :data:`NATIVE_FLAGS` when asked for and the
+    compiler accepts them (a compiler or architecture without ``-march=native`` builds without)."""
+    return list(NATIVE_FLAGS) if native_requested() and _compiler_accepts(NATIVE_FLAGS) else []
+
+
+def cpu_fingerprint() -> str:
+    """What a native build depends on: the architecture and, on Linux, the CPU's feature flags."""
+    parts = [platform.machine()]
+    try:
+        with open("/proc/cpuinfo") as fh:
+            parts += [line.split(":", 1)[1].strip() for line in fh if line.startswith(("flags", "Features"))][:1]
+    except OSError:
+        parts.append(platform.processor())
+    return hashlib.sha256(" ".join(parts).encode()).hexdigest()[:16]
+
+
 def generated_sources(robot, folder: Path) -> list[Path]:
     """The generated C translation units in a model's folder (one per optimisation group)."""
     return [folder / f"{robot.c_name}{suffix}.c" for suffix, _ in OPT_GROUPS
@@ -50,12 +89,16 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     if shutil.which(COMPILER) is None:
         raise BuildError(f"no C compiler: '{COMPILER}' is not on PATH (install gcc or clang)")
     levels = dict(OPT_GROUPS)
-    units = [(src, levels[src.stem[len(robot.c_name):]]) for src in generated_sources(robot, folder)]
-    units += [(src, KERNEL_OPT) for src in kernel_sources(robot)]
+    native = machine_flags()
+    units = []
+    for src in generated_sources(robot, folder):
+        group = src.stem[len(robot.c_name):]
+        units.append((src, levels[group], native if group in NATIVE_UNITS else []))
+    units += [(src, KERNEL_OPT, native if "kernels" in NATIVE_UNITS else []) for src in kernel_sources(robot)]
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-        objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, (src, _) in enumerate(units)]
-        jobs = [[COMPILER, opt, *CFLAGS, "-I", str(folder), "-I", str(KERNELS), "-c", str(src), "-o", str(obj)]
-                for (src, opt), obj in zip(units, objects)]
+        objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, (src, _, _) in enumerate(units)]
+        jobs = [[COMPILER, opt, *CFLAGS, *extra, "-I", str(folder), "-I", str(KERNELS), "-c", str(src), "-o", str(obj)]
+                for (src, opt, extra), obj in zip(units, objects)]
         with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
             for cmd, proc in zip(jobs, pool.map(lambda c: subprocess.run(c, capture_output=True, text=True), jobs)):
                 if proc.returncode != 0:
@@ -69,7 +112,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     stamp = lib.parent / "stamp.json"
     fd, tmp_stamp = tempfile.mkstemp(prefix=".stamp.", suffix=".tmp", dir=lib.parent)
     with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(build_stamp(robot, folder)) + "\n")
+        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": native}) + "\n")
     os.replace(tmp_stamp, stamp)
     return lib
 
@@ -77,5 +120,13 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
 def build_stamp(robot, folder: Path) -> dict:
     sources = [*generated_sources(robot, folder), folder / f"{robot.c_name}.h", folder / "model_config.h",
                *kernel_sources(robot), KERNELS / "kernels.h"]
+    native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
-            "compiler": COMPILER}
+            "compiler": COMPILER, "native": native, "cpu": cpu_fingerprint() if native else None}
+
+
+def stamp_matches(robot, folder: Path, recorded: dict) -> bool:
+    """Whether a library's recorded stamp is the one a build now would write (``machine_flags``,
+    what the compiler accepted, is a record, not a condition)."""
+    recorded = {k: v for k, v in recorded.items() if k != "machine_flags"}
+    return recorded == build_stamp(robot, folder)

@@ -11,6 +11,15 @@ KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kerne
 OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothing call
               ("_verify", "-O1"),     # inverse dynamics (timing, every candidate), momenta, CoM
               ("_other", "-O0"))      # the full equations (a few thousand calls a plan), probes, tests
+# The units a search calls in its inner loop (the first generated group and the kernels) are also
+# compiled for this machine's instruction set: the 7-joint PVM extension costs a quarter less with
+# AVX2 than with x86-64's SSE2 baseline.  It changes no result either: the code stays ISO C with
+# no contraction and no -ffast-math, and libm picks its variant at run time whatever the flags.
+# It is a build setting, not part of the cache key: the generated C does not depend on it.
+NATIVE_FLAGS = ("-march=native",)
+NATIVE_UNITS = ("", "kernels")        # the generated group "" and the hand-written kernels
+PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
+"""Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""
 VERIFY_KINDS = ("inverse_dynamics", "full_momentum", "full_com")
 OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic_jacobian", "reduced_inertia",
                "reduced_coriolis", "forward_dynamics", "full_mass_matrix")

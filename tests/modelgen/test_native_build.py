@@ -1,0 +1,137 @@
+"""The native build (modelgen.compile): the hot units compiled for this CPU, nothing else; a
+portable build on request; a library from another CPU compiled again; and the same doubles
+either way, for a planar search and a spatial 6-joint PVM extension."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from modelgen import compile as mc
+from modelgen.settings import NATIVE_FLAGS, PORTABLE_ENV
+
+REPO = Path(__file__).resolve().parents[2]
+PLANAR = SimpleNamespace(kind="planar", c_name="x")
+
+
+@pytest.fixture
+def units(tmp_path, monkeypatch):
+    """Three tiny generated units, one per optimisation group; no kernels."""
+    monkeypatch.setattr(mc, "kernel_sources", lambda robot: [])
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for suffix, value in (("", 1.0), ("_verify", 2.0), ("_other", 3.0)):
+        (folder / f"x{suffix}.c").write_text(f"double x{suffix}_f(void) {{ return {value}; }}\n")
+    return folder
+
+
+def compiled_flags(units, monkeypatch):
+    """{unit: the command line it was compiled with} of one compile_into."""
+    calls, real_run = [], subprocess.run
+    monkeypatch.setattr(subprocess, "run", lambda cmd, **kw: calls.append(cmd) or real_run(cmd, **kw))
+    mc.compile_into(PLANAR, units, units / "build" / "libx.so")
+    return {Path(c[c.index("-c") + 1]).name: c for c in calls if "-c" in c and "probe.c" not in c[-3]}
+
+
+def test_only_the_hot_unit_is_compiled_for_this_cpu(units, monkeypatch):
+    monkeypatch.delenv(PORTABLE_ENV, raising=False)
+    if not mc.machine_flags():
+        pytest.skip(f"the compiler '{mc.COMPILER}' does not accept {' '.join(NATIVE_FLAGS)}")
+    cmds = compiled_flags(units, monkeypatch)
+    native = {name for name, cmd in cmds.items() if all(f in cmd for f in NATIVE_FLAGS)}
+    assert native == {"x.c"}
+    stamp = json.loads((units / "build" / "stamp.json").read_text())
+    assert stamp["native"] is True and stamp["cpu"] == mc.cpu_fingerprint()
+    assert stamp["machine_flags"] == list(NATIVE_FLAGS)
+
+
+def test_a_portable_build_uses_no_native_flag_and_says_so(units, monkeypatch):
+    monkeypatch.setenv(PORTABLE_ENV, "1")
+    assert mc.machine_flags() == []
+    cmds = compiled_flags(units, monkeypatch)
+    assert not any(f in cmd for cmd in cmds.values() for f in NATIVE_FLAGS)
+    stamp = json.loads((units / "build" / "stamp.json").read_text())
+    assert (stamp["native"], stamp["cpu"], stamp["machine_flags"]) == (False, None, [])
+
+
+def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):
+    monkeypatch.delenv(PORTABLE_ENV, raising=False)
+    now = mc.build_stamp(PLANAR, units)
+    # What the compiler accepted is a record, not a condition: a compiler without -march=native
+    # must not rebuild at every load.
+    assert mc.stamp_matches(PLANAR, units, now | {"machine_flags": []})
+    assert not mc.stamp_matches(PLANAR, units, now | {"cpu": "another cpu"})
+    monkeypatch.setenv(PORTABLE_ENV, "1")
+    assert not mc.stamp_matches(PLANAR, units, now)        # built native, a portable build asked for
+
+
+def test_the_cpu_fingerprint_follows_the_feature_flags(monkeypatch, tmp_path):
+    import builtins
+    real_open = builtins.open
+
+    def cpuinfo(flags):
+        fake = tmp_path / f"cpuinfo-{len(flags)}"
+        fake.write_text(f"processor\t: 0\nflags\t\t: {flags}\nprocessor\t: 1\nflags\t\t: {flags}\n")
+        monkeypatch.setattr(builtins, "open", lambda p, *a, **k: real_open(fake if p == "/proc/cpuinfo" else p,
+                                                                              *a, **k))
+        return mc.cpu_fingerprint()
+
+    assert cpuinfo("fpu sse2 avx2") == cpuinfo("fpu sse2 avx2")
+    assert cpuinfo("fpu sse2 avx2") != cpuinfo("fpu sse2")
+
+
+def copy_model(name: str, root: Path) -> None:
+    """The committed generated sources of a repository robot, without its library."""
+    shutil.copytree(REPO / "generated" / name, root / name, ignore=shutil.ignore_patterns("build", ".lock"))
+
+
+@pytest.mark.slow
+def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_path, monkeypatch):
+    from planner.model import load_model
+    from planner.pipeline import plan
+
+    native = repository_models["cbk_pan_planar_3dof"]
+    if not json.loads((Path(native.library).parent / "stamp.json").read_text())["machine_flags"]:
+        pytest.skip("the repository's library was not built with native flags")
+    copy_model("cbk-pan-planar-3dof", tmp_path)
+    monkeypatch.setenv(PORTABLE_ENV, "1")
+    portable = load_model(REPO / "params" / "robots" / "cbk_pan_planar_3dof.toml", tmp_path, log=lambda m: None)
+    assert not json.loads((Path(portable.library).parent / "stamp.json").read_text())["machine_flags"]
+    runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
+                 smooth=False, refine=False, verify=False) for m in (native, portable)]
+    a, b = (r.search for r in runs)
+    assert a.pair == b.pair and a.distance == b.distance
+    for ta, tb in zip(a.trees, b.trees):
+        assert ta.count == tb.count
+        assert np.array_equal(ta.nodes[:ta.count], tb.nodes[:tb.count])
+        assert np.array_equal(ta.torques[:ta.count], tb.torques[:tb.count])
+
+
+@pytest.mark.slow
+def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
+    from planner.model import load_model
+
+    native = repository_models["ur5_servicer_6dof"]
+    if not json.loads((Path(native.library).parent / "stamp.json").read_text())["machine_flags"]:
+        pytest.skip("the repository's library was not built with native flags")
+    copy_model("ur5-servicer-6dof", tmp_path)
+    monkeypatch.setenv(PORTABLE_ENV, "1")
+    portable = load_model(REPO / "params" / "robots" / "ur5_servicer_6dof.toml", tmp_path, log=lambda m: None)
+    rng = np.random.default_rng(5)
+    count, n = 200, native.n
+    quat = rng.normal(size=(count, 4))
+    x0 = np.zeros((count, 7 + 2 * n))
+    x0[:, :4] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    x0[:, 4:4 + n] = rng.uniform(-2, 2, (count, n))
+    x0[:, 7 + n:] = rng.uniform(-0.3, 0.3, (count, n))
+    seed = np.c_[x0[::-1, :4], rng.uniform(-2, 2, (count, n))]
+    gains = np.tile([1.0, 2.0, 0.3, 1.0, 0.4, 1.0], (count, 1))
+    for kind, args in (("extend_pvm", (x0, seed, gains)), ("propagate", (x0, gains[:, :n] * 0.1, gains[:, 2]))):
+        want, got = (m.fn[kind].batch(*args) for m in (native, portable))
+        want, got = (out if isinstance(out, tuple) else (out,) for out in (want, got))
+        assert len(want) == len(got) and all(np.array_equal(w, g) for w, g in zip(want, got)), kind
