@@ -6,6 +6,10 @@ Adding a planner is one :class:`PlannerEntry` here plus its search function: a c
 ``"module:function"`` (imported when the planner runs, so this module imports nothing of the
 planner and every layer may read it).
 
+A planner that also plans for spatial robots names its spatial search too, ``spatial_search``:
+``search(context, space, peps, rng, *, entry, iterations, progress) -> SpatialSearchResult`` on a
+:class:`planner.spatial.context.SpatialContext`.
+
 The paper's three planners always run.  The peers (OMPL's control planners) depend on an optional
 package: their entry names a probe (``requires``, ``"module:function"``, called with the entry)
 that returns None where the planner can run and otherwise the reason it cannot, which every
@@ -34,7 +38,12 @@ class PlannerEntry:
     samples_peps: bool = False  # a one-tree planner whose goal draws its samples from the PEPs
     budgeted: bool = False      # its search ends at a wall-clock budget (settings.ompl_budget), not an iteration count
     requires: str | None = None     # "module:function" probe: None if the planner can run here, else why not
-    spatial: bool = False       # it also plans for spatial robots (planner.spatial)
+    spatial_search: str | None = None   # "module:function" of its search for spatial robots, if it has one
+
+    @property
+    def spatial(self) -> bool:
+        """Whether it also plans for spatial robots (:mod:`planner.spatial`)."""
+        return self.spatial_search is not None
 
     @property
     def needs_peps(self) -> bool:
@@ -44,6 +53,11 @@ class PlannerEntry:
     def search_function(self):
         return _resolve(self.search)
 
+    def spatial_search_function(self):
+        if self.spatial_search is None:
+            raise ValueError(f"planner {self.name!r} has no spatial search")
+        return _resolve(self.spatial_search)
+
 
 def _resolve(target: str):
     module, _, function = target.partition(":")
@@ -52,9 +66,10 @@ def _resolve(target: str):
 
 # Costs measured at 75,000 iterations: about 11 (BiRRT PVM), 108 (torque permutation) and 27 (RRT PVM)
 # us/iteration; only the order matters.
+_SPATIAL_BIRRT = "planner.spatial.search:run_spatial_birrt"
 PLANNERS: dict[str, PlannerEntry] = {e.name: e for e in (
     PlannerEntry("birrt-pvm", "BiRRT PVM", 2, "pvm", "planner.search.run:run_birrt", 1.0, "#1f4e9c", "o",
-                 spatial=True),
+                 spatial_search=_SPATIAL_BIRRT),
     PlannerEntry("birrt-torque", "BiRRT torque permutation", 2, "torque", "planner.search.run:run_birrt", 9.0,
                  "#d62728", "s"),
     PlannerEntry("rrt-pvm", "RRT PVM", 1, "pvm", "planner.search.run:run_rrt", 2.4, "#2ca02c", "^"),
@@ -71,9 +86,9 @@ PLANNERS: dict[str, PlannerEntry] = {e.name: e for e in (
                                                 ("pdst", "PDST", "#17becf", "*", True))),
     # BiRRT PVM with a connection variant (planner/search/variants.py, docs/design.md section 3.13).
     PlannerEntry("birrt-connect", "BiRRT PVM connect until stall", 2, "pvm", "planner.search.run:run_birrt_variant",
-                 1.0, "#bcbd22", "h", paper=False, spatial=True),
+                 1.0, "#bcbd22", "h", paper=False, spatial_search=_SPATIAL_BIRRT),
     PlannerEntry("birrt-bias", "BiRRT PVM biased sampling", 2, "pvm", "planner.search.run:run_birrt_variant", 1.0,
-                 "#7f7f7f", "p", paper=False, spatial=True),
+                 "#7f7f7f", "p", paper=False, spatial_search=_SPATIAL_BIRRT),
     PlannerEntry("birrt-shoot", "BiRRT PVM shooting connection", 2, "pvm", "planner.search.run:run_birrt_variant",
                  1.1, "#aec7e8", "<", paper=False),
     PlannerEntry("birrt-bias-shoot", "BiRRT PVM biased sampling + shooting", 2, "pvm",

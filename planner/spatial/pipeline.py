@@ -21,7 +21,6 @@ from ..resources import check_plan_resources
 from ..scenario import with_plan_arguments
 from ..scenario_spatial import SpatialScenario, load_spatial_scenario
 from ..search.pep_spatial import find_spatial_peps
-from ..search.variants import PAPER, VARIANTS
 from .connect import SpatialPath, choose_connection
 from .context import SpatialContext
 from .report import (
@@ -32,7 +31,7 @@ from .report import (
     SpatialTolerances,
     SpatialVerificationInfo,
 )
-from .search import SpatialSearchResult, grow_spatial_birrt
+from .search import SpatialSearchResult
 from .smooth import SpatialSmoothedPath, round_spatial_corners, smooth_spatial
 from .space import SpatialSpace
 from .timing import SpatialTrajectory, torque_limited_spatial
@@ -124,10 +123,11 @@ def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = 
     bar = tqdm(total=s.iterations, desc=f"{scenario.name} {s.planner}", unit="it", unit_scale=True, leave=False,
                disable=None) if progress else None
     try:
-        found = grow_spatial_birrt(ctx, SpatialSpace.for_scenario(scenario), peps.nodes,
-                                   np.random.default_rng(s.seed), iterations=s.iterations,
-                                   progress=None if bar is None else (lambda k, d: bar.update(k)),
-                                   variant=VARIANTS.get(s.planner, PAPER))
+        entry = registry.get(s.planner)
+        found = entry.spatial_search_function()(ctx, SpatialSpace.for_scenario(scenario), peps.nodes,
+                                                np.random.default_rng(s.seed), entry=entry,
+                                                iterations=s.iterations,
+                                                progress=None if bar is None else (lambda k, d: bar.update(k)))
     finally:
         if bar is not None:
             bar.close()

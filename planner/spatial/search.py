@@ -22,11 +22,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..search.tree import Branches
-from ..search.variants import PAPER, ConnectVariant
+from ..search.variants import PAPER, VARIANTS, ConnectVariant
 from .context import SpatialContext
 from .space import SpatialSpace
 
-__all__ = ["SpatialTree", "SpatialSearchResult", "grow_spatial_birrt"]
+__all__ = ["SpatialTree", "SpatialSearchResult", "grow_spatial_birrt", "run_spatial_birrt"]
 
 
 class SpatialTree(Branches):
@@ -150,3 +150,11 @@ def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarra
             progress(256, best)
     stats["nodes"] = [len(trees[0]), len(trees[1])]
     return SpatialSearchResult(trees=trees, pair=(pair[0], pair[1]), distance=best, stats=stats)
+
+
+def run_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarray, rng: np.random.Generator, *,
+                      entry, iterations: int, progress=None) -> SpatialSearchResult:
+    """The registry's spatial search (:mod:`planner.registry`): the BiRRT PVM with the connection
+    variant of the entry's name (the paper's loop for ``birrt-pvm``)."""
+    return grow_spatial_birrt(ctx, space, peps, rng, iterations=iterations, progress=progress,
+                              variant=VARIANTS.get(entry.name, PAPER))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+import pytest
+
 from planner import registry
 from planner.search import ompl_search
 
@@ -22,3 +24,35 @@ def test_without_ompl_its_planners_say_how_to_get_it(monkeypatch):
     for name in ompl_search.OMPL_CLASSES:
         reason = ompl_search.unavailable(registry.get(name))
         assert reason.startswith("the optional package ompl is not installed") and 'spacerrt[ompl]' in reason
+
+
+def test_every_spatial_planner_names_a_spatial_search_that_resolves():
+    from planner.spatial.search import run_spatial_birrt
+
+    assert registry.spatial_planner_names() == ("birrt-pvm", "birrt-connect", "birrt-bias")
+    for name in registry.spatial_planner_names():
+        assert registry.get(name).spatial_search_function() is run_spatial_birrt
+    with pytest.raises(ValueError, match="'birrt-torque' has no spatial search"):
+        registry.get("birrt-torque").spatial_search_function()
+
+
+def test_the_spatial_pipeline_runs_the_registrys_spatial_search(monkeypatch):
+    """A planner entry's spatial search is what plan_spatial calls (no list of searches elsewhere)."""
+    import dataclasses
+    from pathlib import Path
+
+    from planner.spatial import pipeline
+
+    class Called(Exception):
+        pass
+
+    def fake_search(ctx, space, peps, rng, *, entry, iterations, progress):
+        raise Called(entry.name, iterations)
+
+    monkeypatch.setattr(sys.modules[__name__], "fake_search", fake_search, raising=False)
+    entry = dataclasses.replace(registry.get("birrt-bias"), spatial_search=f"{__name__}:fake_search")
+    monkeypatch.setitem(registry.PLANNERS, "birrt-bias", entry)
+    scenario = Path(__file__).resolve().parents[2] / "params" / "scenarios" / "spatial_handle.toml"
+    with pytest.raises(Called) as call:
+        pipeline.plan_spatial(scenario, iterations=7, planner="birrt-bias")
+    assert call.value.args == ("birrt-bias", 7)
