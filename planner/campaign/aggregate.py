@@ -103,6 +103,8 @@ def load_reports(out: Path) -> list[PlanReport]:
     for path in finished_runs(out):
         try:
             data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise TypeError(f"a JSON object expected, got {type(data).__name__}")
             kind = SpatialPlanReport if data.get("format") == SPATIAL_REPORT_FORMAT else PlanReport
             reports.append(kind.from_dict(data))
         except (ValueError, TypeError, KeyError) as exc:

@@ -9,13 +9,13 @@ along the file)."""
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..spatial.quaternion import sign_continuous
-from .trajectory_csv import TrajectoryFileError, read_columns
+from .trajectory_csv import TrajectoryFileError, read_rows
 
 __all__ = ["SpatialPlannedTrajectory", "spatial_columns", "write_spatial_csv", "read_spatial_csv",
            "QUATERNION_NORM_TOLERANCE"]
@@ -32,6 +32,7 @@ class SpatialPlannedTrajectory:
     sat_position: np.ndarray    # (T, 3)
     q: np.ndarray               # (T, n)
     tip: np.ndarray             # (T, 7) position, quaternion
+    lines: tuple[int, ...] | None = field(default=None, compare=False)   # file line of each row, if read
 
     @classmethod
     def from_trajectory(cls, traj) -> "SpatialPlannedTrajectory":
@@ -60,15 +61,16 @@ def write_spatial_csv(traj, path: Path) -> None:
 def read_spatial_csv(path: Path | str, n: int, robot_file: str = "the robot") -> SpatialPlannedTrajectory:
     """An n-joint spatial robot's trajectory file; every problem is a
     :class:`~planner.io.trajectory_csv.TrajectoryFileError` naming the file, where, and what was expected."""
-    a = read_columns(path, spatial_columns(n), n, robot_file)
+    a, lines = read_rows(path, spatial_columns(n), n, robot_file)
     for name, cols in (("sat_qw..sat_qz", slice(1, 5)), ("tip_qw..tip_qz", slice(11 + n, 15 + n))):
         norms = np.linalg.norm(a[:, cols], axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE)
         if len(bad):
-            raise TrajectoryFileError(path, f"line {bad[0] + 2}, columns {name}",
+            raise TrajectoryFileError(path, f"line {lines[bad[0]]}, columns {name}",
                                       f"a unit quaternion (norm 1 within {QUATERNION_NORM_TOLERANCE:g}), "
-                                      f"got norm {norms[bad[0]]:.6g}")
+                                      f"got norm {norms[bad[0]]:.6g} ({norms[bad[0]] - 1:+.2g} from 1)")
     # Whatever wrote the file, its quaternions come back sign-continuous (the test bed interpolates them).
     tip = a[:, 8 + n:15 + n]
     return SpatialPlannedTrajectory(t=a[:, 0], attitude=sign_continuous(a[:, 1:5]), sat_position=a[:, 5:8],
-                                    q=a[:, 8:8 + n], tip=np.column_stack([tip[:, :3], sign_continuous(tip[:, 3:])]))
+                                    q=a[:, 8:8 + n], tip=np.column_stack([tip[:, :3], sign_continuous(tip[:, 3:])]),
+                                    lines=lines)

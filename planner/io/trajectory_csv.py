@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +17,7 @@ import numpy as np
 from modelgen.spec import SpecError
 
 __all__ = ["PlannedTrajectory", "TrajectoryFileError", "leading_columns", "columns", "write_csv", "read_columns",
-           "read_csv"]
+           "read_rows", "read_csv", "file_line"]
 
 
 class TrajectoryFileError(SpecError):
@@ -36,6 +36,7 @@ class PlannedTrajectory:
     q: np.ndarray               # (T, n)
     sat_position: np.ndarray    # (T, 2)
     tip: np.ndarray             # (T, 3) x, y, angle
+    lines: tuple[int, ...] | None = field(default=None, compare=False)   # file line of each row, if read
 
     @classmethod
     def from_trajectory(cls, traj) -> "PlannedTrajectory":
@@ -67,10 +68,23 @@ def write_csv(traj, path: Path) -> None:
             w.writerow([f"{v:.10g}" for v in row])
 
 
+def file_line(planned, row: int) -> int:
+    """The line of a trajectory file that holds data row ``row`` (blank lines are skipped on reading)."""
+    return planned.lines[row] if planned.lines is not None else row + 2
+
+
 def read_columns(path: Path | str, expected: list[str], n: int, robot_file: str = "the robot") -> np.ndarray:
+    """The ``expected`` leading columns of a trajectory file as a (T, len(expected)) array (see
+    :func:`read_rows`)."""
+    return read_rows(path, expected, n, robot_file)[0]
+
+
+def read_rows(path: Path | str, expected: list[str], n: int,
+              robot_file: str = "the robot") -> tuple[np.ndarray, tuple[int, ...]]:
     """The ``expected`` leading columns of a trajectory file as a (T, len(expected)) array, rows
-    with strictly increasing ``t``; every problem is a :class:`TrajectoryFileError` naming the
-    file, the line or column, and what was expected.  ``expected`` holds q1..qn for n joints."""
+    with strictly increasing ``t``, and the file line of each row; every problem is a
+    :class:`TrajectoryFileError` naming the file, the line or column, and what was expected.
+    ``expected`` holds q1..qn for n joints."""
     path = Path(path)
     if path.is_dir():
         raise TrajectoryFileError(path, "<file>", "a trajectory CSV file; this is a folder")
@@ -96,7 +110,7 @@ def read_columns(path: Path | str, expected: list[str], n: int, robot_file: str 
     if header[:len(expected)] != expected:
         raise TrajectoryFileError(path, "header", f"columns {','.join(expected)}[,...] (docs/formats.md), "
                                                   f"got {','.join(header[:len(expected) + 1])}")
-    data = []
+    data, lines = [], []
     for line, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -110,19 +124,21 @@ def read_columns(path: Path | str, expected: list[str], n: int, robot_file: str 
         if not all(math.isfinite(v) for v in values):
             raise TrajectoryFileError(path, f"line {line}", "finite numbers (no nan or inf)")
         data.append(values)
+        lines.append(line)
     if len(data) < 2:
         raise TrajectoryFileError(path, "rows", f"at least 2 samples, got {len(data)}")
     a = np.array(data)
     t = a[:, 0]
     bad = np.flatnonzero(np.diff(t) <= 0)
     if len(bad):
-        raise TrajectoryFileError(path, f"line {bad[0] + 3}", f"t strictly increasing, got {float(t[bad[0] + 1]):g} "
-                                                              f"after {float(t[bad[0]]):g}")
-    return a
+        k = bad[0] + 1
+        raise TrajectoryFileError(path, f"line {lines[k]}", f"t strictly increasing, got {float(t[k]):g} "
+                                                            f"after {float(t[k - 1]):g}")
+    return a, tuple(lines)
 
 
 def read_csv(path: Path | str, n: int, robot_file: str = "the robot") -> PlannedTrajectory:
     """The leading columns of an n-joint robot's trajectory file (see :func:`read_columns`)."""
-    a = read_columns(path, leading_columns(n), n, robot_file)
+    a, lines = read_rows(path, leading_columns(n), n, robot_file)
     return PlannedTrajectory(t=a[:, 0], sat_angle=a[:, 1], q=a[:, 2:2 + n], sat_position=a[:, 2 + n:4 + n],
-                             tip=a[:, 4 + n:7 + n])
+                             tip=a[:, 4 + n:7 + n], lines=lines)

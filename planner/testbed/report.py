@@ -12,7 +12,7 @@ import numpy as np
 from ..io.jsonable import dumps
 from ..io.paths import display_path
 from ..io.results_folder import SIMULATION_RESULT, ResultFolder
-from ..io.trajectory_csv import PlannedTrajectory, TrajectoryFileError
+from ..io.trajectory_csv import PlannedTrajectory, TrajectoryFileError, file_line
 from ..validity import CollisionChecker
 from .options import SimulationOptions
 from .plant import pid_gains
@@ -42,7 +42,7 @@ def check_kinematics(path, model, planned: PlannedTrajectory) -> None:
         gap = math.hypot(*(tip[:2] - planned.tip[row, :2]))
         dang = abs(math.remainder(tip[2] - planned.tip[row, 2], 2 * math.pi))
         if gap > TIP_CHECK_TOLERANCE or dang > TIP_CHECK_TOLERANCE:
-            raise TrajectoryFileError(path, f"line {row + 2}",
+            raise TrajectoryFileError(path, f"line {file_line(planned, row)}",
                                       f"tip columns matching {model.robot.path}'s kinematics of the row's "
                                       f"joint and satellite columns (within {TIP_CHECK_TOLERANCE:g} m / rad); "
                                       f"they are {gap:.4g} m and {dang:.4g} rad apart: planned for another robot?")
@@ -55,10 +55,11 @@ def check_start(path, scenario, planned: PlannedTrajectory) -> None:
     have = np.r_[planned.sat_angle[0], planned.q[0]]
     gap = float(np.abs(want - have).max())
     if gap > START_TOLERANCE:
-        raise TrajectoryFileError(path, "line 2", f"the start configuration of {scenario.path} (satellite angle and "
-                                                  f"joints {np.degrees(want).round(3).tolist()} deg), got "
-                                                  f"{np.degrees(have).round(3).tolist()} deg: planned for another "
-                                                  "scenario?")
+        raise TrajectoryFileError(path, f"line {file_line(planned, 0)}",
+                                  f"the start configuration of {scenario.path} (satellite angle and "
+                                  f"joints {np.degrees(want).round(3).tolist()} deg), got "
+                                  f"{np.degrees(have).round(3).tolist()} deg: planned for another "
+                                  "scenario?")
 
 
 def check_limits(path, scenario, planned: PlannedTrajectory) -> None:
@@ -70,7 +71,7 @@ def check_limits(path, scenario, planned: PlannedTrajectory) -> None:
     bad = np.argwhere((planned.q < lower - LIMIT_TOLERANCE) | (planned.q > upper + LIMIT_TOLERANCE))
     if len(bad):
         row, joint = (int(v) for v in bad[0])
-        raise TrajectoryFileError(path, f"line {row + 2}, column q{joint + 1}",
+        raise TrajectoryFileError(path, f"line {file_line(planned, row)}, column q{joint + 1}",
                                   f"joint angles within the limits of {robot.path} "
                                   f"[{math.degrees(lower[joint]):g}, {math.degrees(upper[joint]):g}] deg; got "
                                   f"{math.degrees(planned.q[row, joint]):.4g} deg")

@@ -11,7 +11,7 @@ import numpy as np
 from ..io.jsonable import dumps
 from ..io.paths import display_path
 from ..io.results_folder import SIMULATION_RESULT, ResultFolder
-from ..io.trajectory_csv import TrajectoryFileError
+from ..io.trajectory_csv import TrajectoryFileError, file_line
 from ..spatial.quaternion import quat_angle
 from .options import SimulationOptions
 from .report import START_TOLERANCE, TIP_CHECK_TOLERANCE, disturbance_text, runs_csv
@@ -57,11 +57,12 @@ def check_spatial_start(path, scenario, planned) -> None:
     attitude_gap = float(quat_angle(np.asarray(scenario.start.sat_quat, float), planned.attitude[0]))
     joint_gap = float(np.abs(np.asarray(scenario.start.joints) - planned.q[0]).max())
     if max(attitude_gap, joint_gap) > START_TOLERANCE:
-        raise TrajectoryFileError(path, "line 2", f"the start of {scenario.path} (satellite attitude and joints "
-                                                  f"{np.degrees(scenario.start.joints).round(3).tolist()} deg), got "
-                                                  f"an attitude {math.degrees(attitude_gap):.3g} deg away and joints "
-                                                  f"{np.degrees(planned.q[0]).round(3).tolist()} deg: planned for "
-                                                  "another scenario?")
+        raise TrajectoryFileError(path, f"line {file_line(planned, 0)}",
+                                  f"the start of {scenario.path} (satellite attitude and joints "
+                                  f"{np.degrees(scenario.start.joints).round(3).tolist()} deg), got "
+                                  f"an attitude {math.degrees(attitude_gap):.3g} deg away and joints "
+                                  f"{np.degrees(planned.q[0]).round(3).tolist()} deg: planned for "
+                                  "another scenario?")
 
 
 def check_spatial_kinematics(path, model, planned) -> None:
@@ -73,7 +74,7 @@ def check_spatial_kinematics(path, model, planned) -> None:
         gap = float(np.linalg.norm(tip[k, :3] - planned.tip[row, :3]))
         dang = float(quat_angle(tip[k, 3:], planned.tip[row, 3:]))
         if gap > TIP_CHECK_TOLERANCE or dang > TIP_CHECK_TOLERANCE:
-            raise TrajectoryFileError(path, f"line {row + 2}",
+            raise TrajectoryFileError(path, f"line {file_line(planned, row)}",
                                       f"tip columns matching {model.robot.path}'s kinematics of the row's joint, "
                                       f"attitude and satellite columns (within {TIP_CHECK_TOLERANCE:g} m / rad); "
                                       f"they are {gap:.4g} m and {dang:.4g} rad apart: planned for another robot?")
