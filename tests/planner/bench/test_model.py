@@ -1,0 +1,79 @@
+"""planner.bench.model (``spacerrt bench-model``): its options are checked before anything is loaded, it
+generates and compiles the robot into a temporary folder that it removes, and it times every generated
+function of the robot's model, printing one line each and the propagation kernel's floor per
+iteration.  Generation and compilation are replaced by recorders here (their cost is not under test);
+the timed functions are those of the committed model."""
+from __future__ import annotations
+
+import math
+import re
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from planner.bench import model as bench_model
+from planner.bench.model import run_model_benchmark
+from planner.errors import UserError
+from planner.model import load_model
+
+REPO = Path(__file__).resolve().parents[3]
+ROBOT = REPO / "params" / "robots" / "cbk_pan_planar_3dof.toml"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(batch=0), "--batch: an integer >= 1 expected, got 0"),
+    (dict(batch=True), "--batch: an integer >= 1 expected, got True"),
+    (dict(batch=2.0), "--batch: an integer >= 1 expected, got 2.0"),
+    (dict(repeat=0), "--repeat: an integer >= 1 expected, got 0"),
+    (dict(repeat=False), "--repeat: an integer >= 1 expected, got False"),
+], ids=["batch 0", "batch True", "batch 2.0", "repeat 0", "repeat False"])
+def test_bad_options_are_refused_before_the_robot_is_read(kwargs, message):
+    with pytest.raises(UserError) as info:
+        run_model_benchmark("no/such/robot.toml", **kwargs)
+    assert str(info.value) == message
+
+
+@pytest.fixture(scope="module")
+def benchmark(tmp_path_factory):
+    """One benchmark of the committed 3-joint model, small batches, its build steps recorded (and the
+    system's temporary folder pointed into this test's)."""
+    calls, lines, tmp = [], [], tmp_path_factory.mktemp("system-tmp")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(tempfile, "tempdir", str(tmp))
+        mp.setattr(bench_model, "generate", lambda robot, root: calls.append(("generate", robot.name, root)))
+        mp.setattr(bench_model, "compile_library", lambda robot, root: calls.append(("compile", robot.name, root)))
+        figures = run_model_benchmark(ROBOT, batch=3, repeat=1, out=lines.append)
+    return figures, lines, calls, tmp
+
+
+def test_the_robot_is_generated_and_compiled_in_a_temporary_folder_that_is_removed(benchmark):
+    _, _, calls, tmp = benchmark
+    assert [c[:2] for c in calls] == [("generate", "cbk-pan-planar-3dof"), ("compile", "cbk-pan-planar-3dof")]
+    folder = calls[0][2]
+    assert calls[1][2] == folder and folder.parent == tmp     # a fresh temporary folder, not the checkout's
+    assert not folder.exists() and list(tmp.iterdir()) == []
+
+
+def test_every_function_of_the_model_gets_two_positive_timings(benchmark):
+    figures = benchmark[0]
+    assert list(figures) == list(load_model(ROBOT).fn)
+    for kind, (single, batched) in figures.items():
+        assert 0 < single < 1e5 and 0 < batched < 1e5, (kind, single, batched)      # us, finite
+
+
+def test_the_printout_has_a_line_per_function_and_the_kernels_floor(benchmark):
+    figures, lines = benchmark[:2]
+    assert lines[0].startswith("model cbk-pan-planar-3dof (3 joints), library ")
+    assert lines[1].startswith("modelgen: generate ") and "load from cache" in lines[1]
+    assert lines[2].endswith("(batch of 3)")
+    rows = lines[3:-1]
+    assert [row.split()[0] for row in rows] == list(figures)
+    for row, (single, batched) in zip(rows, figures.values()):
+        assert math.isclose(float(row.split()[1]), single, abs_tol=0.005)
+        assert math.isclose(float(row.split()[2]), batched, abs_tol=0.0005)
+    floor = re.fullmatch(r"propagation kernel \(extend_pvm, batched\): ([\d.]+) us per extension; floor for one "
+                         r"BiRRT iteration \(2 extensions\): ([\d.]+) us", lines[-1])
+    per_extension = figures["extend_pvm"][1]
+    assert floor and math.isclose(float(floor[1]), per_extension, abs_tol=0.0005)
+    assert math.isclose(float(floor[2]), 2 * per_extension, abs_tol=0.0005)

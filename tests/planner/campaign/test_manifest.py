@@ -1,0 +1,173 @@
+"""planner.campaign.manifest: reading campaign.json (and refusing what is not one), which folders may
+hold a campaign, the fingerprint of what stored runs depend on and how two fingerprints merge or clash,
+and the provenance helpers (git commit, machine, date)."""
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import os
+import platform
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from planner.campaign.config import CampaignConfig, CampaignError, load_scenarios
+from planner.campaign.manifest import (
+    CAMPAIGN_FORMAT,
+    MANIFEST,
+    check_folder,
+    fingerprint,
+    git_commit,
+    machine_info,
+    merge_fingerprint,
+    now,
+    read_manifest,
+)
+from planner.io.results_folder import OutputFolderError
+
+REPO = Path(__file__).resolve().parents[3]
+SCENARIO_A = REPO / "params" / "scenarios" / "scenario_a.toml"
+
+
+def test_read_manifest_returns_none_without_one_and_the_data_with_one(tmp_path):
+    assert read_manifest(tmp_path) is None
+    data = {"format": CAMPAIGN_FORMAT, "sessions": [], "fingerprint": {"smooth": True}}
+    (tmp_path / MANIFEST).write_text(json.dumps(data))
+    assert read_manifest(tmp_path) == data
+    (tmp_path / MANIFEST).write_text(json.dumps({"sessions": [{"status": "complete"}]}))     # before the tag
+    assert read_manifest(tmp_path)["sessions"] == [{"status": "complete"}]
+
+
+@pytest.mark.parametrize("text, fragment", [("{", "not a readable campaign manifest"),
+                                            ("[1, 2]", "not a campaign manifest of spacerrt bench"),
+                                            ('{"format": "spacerrt-plan-report/1"}', "not a campaign manifest")])
+def test_a_manifest_that_is_not_a_campaigns_is_refused_naming_the_file(tmp_path, text, fragment):
+    (tmp_path / MANIFEST).write_text(text)
+    with pytest.raises(CampaignError) as info:
+        read_manifest(tmp_path)
+    assert str(info.value).startswith(f"{tmp_path / MANIFEST}: {fragment}")
+
+
+def test_check_folder_accepts_a_new_or_empty_folder_and_a_campaigns_own(tmp_path):
+    check_folder(tmp_path / "new" / "deeper")
+    (tmp_path / "empty").mkdir()
+    check_folder(tmp_path / "empty")
+    c = tmp_path / "c"
+    for name in ("runs", "plots"):
+        (c / name).mkdir(parents=True)
+    for name in (MANIFEST, "results.csv", "tables.md", ".tables.md.x1y2.tmp"):
+        (c / name).write_text(json.dumps({"format": CAMPAIGN_FORMAT}) if name == MANIFEST else "")
+    check_folder(c)
+
+
+def test_check_folder_refuses_a_file_and_a_folder_of_other_things(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(CampaignError, match="exists and is not a folder"):
+        check_folder(tmp_path / "f")
+    user = tmp_path / "user"
+    user.mkdir()
+    for name in "abcdefg":
+        (user / f"{name}.txt").write_text("mine")
+    with pytest.raises(CampaignError) as info:
+        check_folder(user)
+    assert "it holds a.txt, b.txt, c.txt, d.txt, e.txt, which are left as they are" in str(info.value)  # five named
+
+
+def test_check_folder_refuses_a_campaign_folder_holding_a_users_file(tmp_path):
+    (tmp_path / MANIFEST).write_text(json.dumps({"format": CAMPAIGN_FORMAT}))
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "notes.md").write_text("mine")
+    with pytest.raises(CampaignError, match=r"it also holds notes.md, which are left as they are"):
+        check_folder(tmp_path)
+
+
+def test_check_folder_refuses_an_unwritable_place(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputFolderError, match=r"^--out .*: a path inside a folder; .*file is not a folder"):
+        check_folder(tmp_path / "file" / "campaign")
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return load_scenarios(CampaignConfig((str(SCENARIO_A),)))
+
+
+def test_fingerprint_holds_file_hashes_and_the_settings_runs_depend_on(scenarios):
+    c = CampaignConfig((str(SCENARIO_A),), overrides=("dt=0.4",), smooth=False, refine=True, ompl_budget=2.0,
+                       grid=(("connect_every", ("3", "5")),))
+    fp = fingerprint(c, scenarios)
+    robot = scenarios["scenario-a"].robot
+    assert fp == {"scenarios": {"scenario-a": hashlib.sha256(SCENARIO_A.read_bytes()).hexdigest()},
+                  "robots": {robot.name: robot.sha256}, "overrides": ["dt=0.4"], "smooth": False, "refine": True,
+                  "ompl_budget": 2.0, "grid_keys": ["connect_every"]}
+    json.dumps(fp)                                                  # it goes into campaign.json
+
+
+def new_fp(**changes):
+    fp = {"scenarios": {"a": "1" * 64}, "robots": {"r": "2" * 64}, "overrides": [], "smooth": True, "refine": True,
+          "ompl_budget": None, "grid_keys": []}
+    return {**fp, **changes}
+
+
+def test_merging_into_no_stored_fingerprint_gives_the_new_one(tmp_path):
+    assert merge_fingerprint(tmp_path, None, new_fp()) == new_fp()
+
+
+def test_merging_takes_the_union_of_scenarios_and_robots(tmp_path):
+    stored = new_fp(scenarios={"b": "3" * 64}, robots={"r": "2" * 64, "old": "4" * 64})
+    merged = merge_fingerprint(tmp_path, stored, new_fp())
+    assert merged["scenarios"] == {"b": "3" * 64, "a": "1" * 64}
+    assert merged["robots"] == {"r": "2" * 64, "old": "4" * 64}
+
+
+def test_a_manifest_without_a_fixed_key_means_its_default(tmp_path):
+    stored = {"scenarios": {}, "robots": {}}                         # written before the keys existed
+    assert merge_fingerprint(tmp_path, stored, new_fp())["smooth"] is True
+    with pytest.raises(CampaignError, match=r"made with refine = True, this campaign asks for False"):
+        merge_fingerprint(tmp_path, stored, new_fp(refine=False))
+
+
+@pytest.mark.parametrize("key, old, new", [("overrides", ["dt=0.4"], []), ("smooth", True, False),
+                                           ("ompl_budget", None, 5.0), ("grid_keys", ["dt"], ["dt", "gu"])])
+def test_a_different_fixed_setting_is_refused_naming_both_values(tmp_path, key, old, new):
+    with pytest.raises(CampaignError) as info:
+        merge_fingerprint(tmp_path, new_fp(**{key: old}), new_fp(**{key: new}))
+    assert str(info.value) == (f"{tmp_path / MANIFEST}: the runs in this folder were made with {key} = {old!r}, "
+                               f"this campaign asks for {new!r}; use another --out")
+
+
+@pytest.mark.parametrize("key, what", [("scenarios", "scenario file"), ("robots", "robot file")])
+def test_a_changed_file_is_refused_naming_it_and_both_hashes(tmp_path, key, what):
+    name = next(iter(new_fp()[key]))
+    stored = new_fp(**{key: {name: "abcdef0123456789" + "0" * 48}})
+    with pytest.raises(CampaignError) as info:
+        merge_fingerprint(tmp_path, stored, new_fp())
+    assert f"the {what} of {name!r} changed" in str(info.value)
+    assert "(sha256 abcdef012345 -> " + new_fp()[key][name][:12] + ")" in str(info.value)
+
+
+def test_git_commit_is_heads_hash_or_none_outside_a_checkout(tmp_path):
+    assert git_commit(tmp_path) is None
+    if not (REPO / ".git").exists():
+        pytest.skip("not a git checkout")
+    head = subprocess.run(["git", "log", "-1", "--format=%H"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    commit = git_commit()
+    assert re.fullmatch(r"[0-9a-f]{40}(\+dirty)?", commit) and commit.startswith(head)
+
+
+def test_machine_info_describes_this_machine():
+    info = machine_info()
+    assert info["cpu_count"] == os.cpu_count() and info["machine"] == platform.machine()
+    assert info["python"] == "{}.{}.{}".format(*platform.python_version_tuple())
+    json.dumps(info)
+
+
+def test_now_is_the_local_time_to_the_second_with_its_offset():
+    before = dt.datetime.now(dt.timezone.utc).replace(microsecond=0)
+    stamp = dt.datetime.fromisoformat(now())
+    after = dt.datetime.now(dt.timezone.utc)
+    assert stamp.tzinfo is not None and stamp.microsecond == 0
+    assert before <= stamp <= after

@@ -1,0 +1,122 @@
+"""planner.cli.main: the parser's commands, and main()'s contract with the shell: each kind of error
+becomes its exit code and one line on stderr, SIGTERM takes Ctrl-C's path (exit 130) while a command
+runs and the previous handler is back afterwards, and a closed pipe ends quietly."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import io
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from modelgen.build import BuildError, FolderInUse
+from modelgen.spec import SpecError
+from planner.cli.main import build_parser, main
+from planner.errors import UserError
+from planner.io.results_folder import OutputFolderError
+
+cli_main = importlib.import_module("planner.cli.main")      # planner.cli.main the module, not the function
+
+
+def test_the_parser_has_every_command_and_requires_one(capsys):
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == {"modelgen", "bench-model", "bench-plan", "plan", "demo", "bench", "simulate"}
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args([])
+    assert info.value.code == 2 and "the following arguments are required: command" in capsys.readouterr().err
+
+
+def run_with(monkeypatch, func, argv=("go",)):
+    """main() on a parser whose one command calls ``func(args)``."""
+    def parser():
+        p = argparse.ArgumentParser(prog="spacerrt")
+        p.add_subparsers(dest="command", required=True).add_parser("go").set_defaults(func=func)
+        return p
+    monkeypatch.setattr(cli_main, "build_parser", parser)
+    return main(list(argv))
+
+
+def raising(error):
+    def func(args):
+        raise error
+    return func
+
+
+@pytest.mark.parametrize("error, line", [
+    (SpecError("r.toml", "links[0].mass", "a positive number"), "spacerrt: error: r.toml: key 'links[0].mass': "
+                                                                "a positive number"),
+    (UserError("--runs: an integer >= 1"), "spacerrt: error: --runs: an integer >= 1"),
+    (OutputFolderError("--out", "/x", "a new folder"), "spacerrt: error: --out /x: a new folder"),
+    (FolderInUse("generated/r is being built"), "spacerrt: error: generated/r is being built"),
+], ids=["SpecError", "UserError", "OutputFolderError", "FolderInUse"])
+def test_user_errors_exit_2_with_one_line(monkeypatch, capsys, error, line):
+    assert run_with(monkeypatch, raising(error)) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err == line + "\n"
+
+
+def test_a_failed_build_exits_1(monkeypatch, capsys):
+    assert run_with(monkeypatch, raising(BuildError("cc failed"))) == 1
+    assert capsys.readouterr().err == "spacerrt: model build failed: cc failed\n"
+
+
+def test_ctrl_c_exits_130(monkeypatch, capsys):
+    assert run_with(monkeypatch, raising(KeyboardInterrupt())) == 130
+    assert capsys.readouterr().err == "spacerrt: interrupted\n"
+
+
+def test_the_commands_own_exit_code_is_returned(monkeypatch):
+    assert run_with(monkeypatch, lambda args: 3) == 3
+    assert run_with(monkeypatch, lambda args: 0) == 0
+
+
+def test_other_exceptions_are_not_swallowed(monkeypatch):
+    with pytest.raises(ZeroDivisionError):
+        run_with(monkeypatch, lambda args: 1 / 0)
+
+
+def test_sigterm_while_a_command_runs_is_an_interrupt_and_the_old_handler_returns(monkeypatch, capsys):
+    def previous(signum, frame):
+        raise AssertionError("the previous handler ran")
+
+    old = signal.signal(signal.SIGTERM, previous)
+    try:
+        seen = []
+
+        def command(args):
+            seen.append(signal.getsignal(signal.SIGTERM))
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)                               # interrupted by the handler long before this ends
+            return 0
+
+        assert run_with(monkeypatch, command) == 130
+        assert seen[0] is not previous
+        assert capsys.readouterr().err == "spacerrt: interrupted\n"
+        assert signal.getsignal(signal.SIGTERM) is previous
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def test_outside_the_main_thread_signals_are_left_alone(monkeypatch):
+    before = signal.getsignal(signal.SIGTERM)
+    seen, codes = [], []
+
+    def command(args):
+        seen.append(signal.getsignal(signal.SIGTERM))
+        return 0
+
+    thread = threading.Thread(target=lambda: codes.append(run_with(monkeypatch, command)))
+    thread.start()
+    thread.join(30)
+    assert codes == [0] and seen == [before] and signal.getsignal(signal.SIGTERM) is before
+
+
+def test_a_closed_pipe_exits_1_quietly(monkeypatch):
+    stderr = io.StringIO()
+    monkeypatch.setattr("sys.stderr", stderr)
+    assert run_with(monkeypatch, raising(BrokenPipeError())) == 1
+    assert stderr.closed                 # nothing more is written, not even at interpreter exit
