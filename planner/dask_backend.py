@@ -18,9 +18,11 @@ that raises is not retried (it would raise again).  On Ctrl-C or SIGTERM the fut
 cancelled and, for ``local:N``, the workers are stopped (the nanny kills a busy one after 4 s);
 the workers of a remote cluster finish the job they are in and go idle.
 
-A worker keeps its state from one job to the next: ``initializer(*initargs)`` runs before the
-first job of each run_jobs call in a worker process (again whenever it switches between calls),
-and a worker process runs one job at a time (start workers with ``--nthreads 1``, one per core).
+A worker keeps its state from one job to the next: ``initializer(*initargs)`` runs in a worker
+process before its first job of a run_jobs call, unless the last initializer it ran was the same
+function with the same arguments (which set up the same state), and again whenever it switches
+between calls; a worker process runs one job at a time (start workers with ``--nthreads 1``, one
+per core).
 """
 from __future__ import annotations
 
