@@ -35,7 +35,7 @@ from pathlib import Path
 
 from .compile import compile_into, flags, generated_sources, kernel_sources, stamp_matches
 from .errors import BuildError, FolderInUse
-from .settings import GAUSS_POINTS, GENERATOR_VERSION, RK4_SUBSTEPS
+from .settings import GAUSS_POINTS, GENERATOR_VERSION, REFINE_KINDS, RK4_SUBSTEPS
 from .spatial_spec import SpatialRobot
 from .spec import Robot, load_robot, parameter_changes
 
@@ -44,8 +44,9 @@ __all__ = ["REPO_GENERATED", "REPO_ROBOTS", "cache_key", "robot_source", "model_
            "user_cache_root", "changed_parameters", "FolderInUse", "generated_sources"]
 
 # The RK4 propagation and the PVM extension are large unrolled graphs that only the planner's C
-# calls; every other function is also written in CasADi's serialisation.
-NOT_SERIALIZED = ("propagate", "extend_pvm")
+# calls, and the refinement's compiled block is derived again from sat_angle_increment where the
+# planner needs it symbolically; every other function is also written in CasADi's serialisation.
+NOT_SERIALIZED = ("propagate", "extend_pvm", *REFINE_KINDS)
 
 REPO_GENERATED = Path(__file__).resolve().parents[1] / "generated"
 REPO_ROBOTS = Path(__file__).resolve().parents[1] / "params" / "robots"

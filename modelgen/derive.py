@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .settings import GAUSS_POINTS, RK4_SUBSTEPS
+from .nlp_blocks import generated_refine_functions
+from .settings import GAUSS_POINTS, REFINE_KINDS, RK4_SUBSTEPS
 from .spec import Robot
 
 __all__ = ["SymbolicModel", "derive_symbolic", "build_functions", "build_parametric_functions",
@@ -169,6 +170,11 @@ FUNCTION_DOCS = {
     "extend_pvm": "PVM extension toward a seed; gains = (G1, Gu, dt, direction, vmax, inertia scaling 0/1): "
                   "saturated torque, then propagate (S x (2+2n), u)",
     "sat_angle_increment": "satellite-angle change along the straight joint path q0 -> q1 (line integral)",
+    "refine_sat_angle": "refinement NLP: Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) of z = (q_k, Θ_k, q_k+1, Θ_k+1)",
+    "refine_sat_angle_jacobian": "refinement NLP: the nonzeros of that residual's Jacobian in z "
+                                 "(modelgen.nlp_blocks.block_derivatives)",
+    "refine_sat_angle_hessian": "refinement NLP: the nonzeros of the upper triangle of the Hessian of l times "
+                                "that residual in z",
 }
 
 
@@ -329,7 +335,7 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
                                   [rk4_states(mx_x0, mx_torque, mx_gains[3] * mx_gains[2]), mx_torque],
                                   ["x0", "seed", "gains"], ["states", "u"]),
     }
-    assert set(specs) == set(FUNCTION_DOCS)
+    assert set(specs) | set(REFINE_KINDS) == set(FUNCTION_DOCS)
     funcs = []
     for kind, spec in specs.items():
         if spec is None:
@@ -338,7 +344,9 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
         ins, in_names, outs, out_names = spec
         outs = [ca.cse(d(o)) for o in outs]
         funcs.append(ca.Function(f"{robot.c_name}_{kind}", ins, outs, in_names, out_names))
-    return funcs
+    # The refinement's satellite-angle block, from the very function the planner deserialises.
+    increment_fn = funcs[list(specs).index("sat_angle_increment")]
+    return funcs + generated_refine_functions(f"{robot.c_name}_", increment_fn, n)
 
 
 PARAMETRIC_DOCS = {

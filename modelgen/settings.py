@@ -1,6 +1,6 @@
 """Generator settings that are part of the cache key (imported without SymPy or CasADi)."""
 
-GENERATOR_VERSION = "9"
+GENERATOR_VERSION = "10"
 CFLAGS = ("-fPIC", "-std=c99")       # every translation unit; the optimisation level per unit below
 KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kernels/)
 # The generated code in three translation units, compiled in parallel, each as much optimised as
@@ -10,7 +10,8 @@ KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kerne
 # level, so every function computes the same doubles.
 OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothing call
               ("_verify", "-O1"),     # inverse dynamics (timing, every candidate), momenta, CoM
-              ("_other", "-O0"))      # the full equations (a few thousand calls a plan), probes, tests
+              ("_other", "-O0"))      # the full equations (a few thousand calls a plan), probes, tests,
+                                      # the refinement's block (its Hessian: 90 s for 10 links at -O1)
 # The units a search calls in its inner loop (the first generated group and the kernels) are also
 # compiled for this machine's instruction set: the 7-joint PVM extension costs a quarter less with
 # AVX2 than with x86-64's SSE2 baseline.  It changes no result either: the code stays ISO C with
@@ -20,9 +21,11 @@ NATIVE_FLAGS = ("-march=native",)
 NATIVE_UNITS = ("", "kernels")        # the generated group "" and the hand-written kernels
 PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
 """Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""
+REFINE_KINDS = ("refine_sat_angle", "refine_sat_angle_jacobian", "refine_sat_angle_hessian")
+"""The refinement's satellite-angle block, compiled into planar models (:mod:`modelgen.nlp_blocks`)."""
 VERIFY_KINDS = ("inverse_dynamics", "full_momentum", "full_com")
 OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic_jacobian", "reduced_inertia",
-               "reduced_coriolis", "forward_dynamics", "full_mass_matrix")
+               "reduced_coriolis", "forward_dynamics", "full_mass_matrix", *REFINE_KINDS)
 
 
 def opt_group(kind: str) -> str:

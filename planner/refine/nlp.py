@@ -7,6 +7,11 @@ scattered into the sparse global matrices, passed to ``nlpsol`` as ``jac_g`` and
 CasADi's generic derivatives of the whole problem cost more to build (SX: seconds) or to
 evaluate (MX: ~30 ms per Hessian) than the solve itself.  The objective is a quadratic
 ½ (x − x_ref)ᵀ H (x − x_ref).
+
+A block may also bring compiled functions of its residual and derivatives (the model's
+satellite-angle block, :mod:`modelgen.nlp_blocks`): they are evaluated over all its instances in
+one call of the model's batch wrapper (a CasADi callback), instead of CasADi's virtual machine
+instance by instance; they compute the same doubles as the SX functions they were generated from.
 """
 from __future__ import annotations
 
@@ -14,6 +19,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from modelgen.nlp_blocks import block_derivatives
 
 __all__ = ["Block", "build_solver", "sparsity_from_triplets"]
 
@@ -25,6 +32,34 @@ class Block:
     par: np.ndarray           # (N, npar) parameters per instance
     curvature: bool = True    # False: its constraints' curvature is left out of the Lagrangian's Hessian
                               # (nearly linear constraints whose second derivatives cost more than they help)
+    compiled: tuple | None = None   # (residual, Jacobian, Hessian) CompiledFunctions of z (and l), no parameters
+
+
+class _BatchCallback(ca.Callback):
+    """An MX node that evaluates a compiled function for N instances in one batch call: inputs
+    (rows_i x N) matrices, column j the j-th instance; output (size x N)."""
+
+    def __init__(self, name: str, compiled, in_rows, n_items: int):
+        ca.Callback.__init__(self)
+        self._compiled, self._in_rows, self._n = compiled, list(in_rows), n_items
+        self._out_rows = compiled.outputs[0][1] * compiled.outputs[0][2]
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return len(self._in_rows)
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._in_rows[i], self._n)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self._out_rows, self._n)
+
+    def eval(self, args):
+        values = self._compiled.batch(*[np.asarray(a).T for a in args])
+        return [ca.DM(np.asarray(values, dtype=float).reshape(self._n, self._out_rows).T)]
 
 
 def sparsity_from_triplets(nrow, ncol, rows, cols):
@@ -54,38 +89,42 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
     lam_f = ca.MX.sym("lam_f")
     m_total = sum(b.fn.size1_out(0) * len(b.idx) for b in blocks)
     lam_g = ca.MX.sym("lam_g", m_total)
-    g_parts, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], []
+    g_parts, g_fast, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], [], []
+    callbacks = []          # CasADi keeps no reference to a callback's Python object
     row0 = 0
     for b in blocks:
         fn, N, nz = b.fn, len(b.idx), b.idx.shape[1]
         m = fn.size1_out(0)
-        z_sym = ca.SX.sym("z", nz)
-        p_sym = ca.SX.sym("p", fn.size1_in(1))
-        l_sym = ca.SX.sym("l", m)
-        out = fn(z_sym, p_sym)
-        jac = ca.jacobian(out, z_sym)
-        jr, jc = jac.sparsity().get_triplet()
-        jac_fn = ca.Function("block_jac", [z_sym, p_sym], [ca.vertcat(*jac.nonzeros())])
-        hr, hc = [], []
-        if b.curvature:
-            hess = ca.triu(ca.hessian(ca.dot(l_sym, out), z_sym)[0])
-            hr, hc = hess.sparsity().get_triplet()
-            hess_fn = ca.Function("block_hess", [z_sym, p_sym, l_sym], [ca.vertcat(*hess.nonzeros())])
+        deriv = block_derivatives(fn, b.curvature)
+        jr, jc = deriv.jacobian_pattern
+        hr, hc = deriv.hessian_pattern
         Z = ca.reshape(x[b.idx.ravel().tolist()], nz, N)
         Pm = ca.DM(b.par.T)
         L = ca.reshape(lam_g[row0:row0 + m * N], m, N)
+        if b.compiled is not None:
+            residual, jacobian, hessian = (_BatchCallback(f"block{len(callbacks) + i}", c, rows, N)
+                                           for i, (c, rows) in enumerate(zip(b.compiled, ([nz], [nz], [nz, m]))))
+            callbacks += [residual, jacobian, hessian]
+            g_vals, jac_vals = residual(Z), jacobian(Z)
+            hess_vals = hessian(Z, L) if hr else None
+        else:
+            g_vals, jac_vals = fn.map(N)(Z, Pm), deriv.jacobian.map(N)(Z, Pm)
+            hess_vals = deriv.hessian.map(N)(Z, Pm, L) if hr else None
+        # The NLP's own g stays symbolic (CasADi derives the multipliers' function from it); IPOPT
+        # evaluates the functions below.
         g_parts.append(ca.vec(fn.map(N)(Z, Pm)))
+        g_fast.append(ca.vec(g_vals))
         rows = row0 + np.arange(N)[:, None] * m + np.asarray(jr)[None, :]
         j_rows.append(rows.ravel())
         j_cols.append(b.idx[:, jc].ravel())
-        j_vals.append(ca.vec(jac_fn.map(N)(Z, Pm)))
+        j_vals.append(ca.vec(jac_vals))
         if hr:
             ga, gb = b.idx[:, hr], b.idx[:, hc]
             h_rows.append(np.minimum(ga, gb).ravel())
             h_cols.append(np.maximum(ga, gb).ravel())
-            h_vals.append(ca.vec(hess_fn.map(N)(Z, Pm, L)))
+            h_vals.append(ca.vec(hess_vals))
         row0 += m * N
-    g = ca.vertcat(*g_parts)
+    g, g_eval = ca.vertcat(*g_parts), ca.vertcat(*g_fast)
     jsp, jorder = sparsity_from_triplets(m_total, nx, np.concatenate(j_rows), np.concatenate(j_cols))
     jac_nz = ca.vertcat(*j_vals)[jorder.tolist()]
     hu = ca.triu(ca.DM(hess_obj))
@@ -98,8 +137,10 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
     grad = ca.densify(ca.mtimes(ca.DM(hess_obj), dx))     # IPOPT takes the gradient dense
     f = 0.5 * ca.dot(dx, grad)
     fns = {"grad_f": ca.Function("grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
-           "jac_g": ca.Function("jac_g", [x, p], [g, ca.sparsity_cast(jac_nz, jsp)],
+           "jac_g": ca.Function("jac_g", [x, p], [g_eval, ca.sparsity_cast(jac_nz, jsp)],
                                 ["x", "p"], ["g", "jac_g_x"]),
            "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [H],
                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
-    return ca.nlpsol("refine", "ipopt", {"x": x, "f": f, "g": g}, {**opts, **fns}), m_total
+    solver = ca.nlpsol("refine", "ipopt", {"x": x, "f": f, "g": g}, {**opts, **fns})
+    solver.callbacks = callbacks                           # alive as long as the solver
+    return solver, m_total

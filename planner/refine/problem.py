@@ -66,6 +66,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from modelgen.nlp_blocks import satellite_angle_residual
+from modelgen.settings import REFINE_KINDS
+
 from ..kinematics import TipErrors, satellite_angles, tip_errors
 from ..model import Model
 from ..path.smooth import cosine_resample
@@ -129,11 +132,13 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
     return ca.DM(sp, np.tile(A[r, c], n)[order])
 
 
-def _dynamics_function(model, n):
-    """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1)."""
-    z, p = ca.SX.sym("z", 2 * (n + 1)), ca.SX.sym("p", 0)
-    inc = model.casadi("sat_angle_increment")(z[:n], z[n + 1:2 * n + 1])
-    return ca.Function("dynamics", [z, p], [z[2 * n + 1] - z[n] - inc])
+def _dynamics_block(model, n, seg_idx) -> Block:
+    """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) per segment, with
+    the model's compiled residual and derivatives where it has them (every planar model built by
+    this generator)."""
+    compiled = tuple(model.fn[k] for k in REFINE_KINDS) if all(k in model.fn for k in REFINE_KINDS) else None
+    return Block(satellite_angle_residual(model.casadi("sat_angle_increment"), n), seg_idx,
+                 np.zeros((len(seg_idx), 0)), compiled=compiled)
 
 
 def _tip_function(model, n, com):
@@ -186,12 +191,12 @@ class RefinementProblem:
         self._bounds()
 
     def _build_fixed_blocks(self) -> None:
-        model, n, K, nw, w = self.model, self.n, self.K, self.nw, self.w
+        model, n, nw, w = self.model, self.n, self.nw, self.w
         tip0 = model.tip_pose(float(self.sat_plan[-1]), self.q_plan[-1], self.com)
         g = self.goal
         target = np.array([g.tip_position[0], g.tip_position[1],
                            g.tip_angle + 2 * math.pi * round((tip0[2] - g.tip_angle) / (2 * math.pi))])
-        self.dyn = Block(_dynamics_function(model, n), self.seg_idx, np.zeros((K - 1, 0)))
+        self.dyn = _dynamics_block(model, n, self.seg_idx)
         self.tip = Block(_tip_function(model, n, self.com), np.arange(nw - w, nw)[None, :], target[None, :])
         self.sep_fns = [_separation_function(self.geom, pr, n) for pr in self.pairs]
 

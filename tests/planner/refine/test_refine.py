@@ -142,6 +142,21 @@ def test_refine_path_on_scenario_b(run_b):
     assert_collision_free(model, sc, com, sat, refined.q)
 
 
+def test_the_compiled_satellite_angle_block_refines_to_the_same_doubles(run_b):
+    """The model's compiled satellite-angle block (modelgen.nlp_blocks) against CasADi's own
+    evaluation of the same SX functions (a model without the compiled kinds): the same path."""
+    from modelgen.settings import REFINE_KINDS
+
+    result, com, refined = run_b
+    sc, model = result.scenario, result.model
+    assert all(k in model.fn for k in REFINE_KINDS)
+    symbolic = dataclasses.replace(model, fn={k: f for k, f in model.fn.items() if k not in REFINE_KINDS})
+    again = refine_path(symbolic, sc, result.delivered_q, sc.start.sat_angle, com)
+    assert refined.delivered and again.delivered
+    assert np.array_equal(refined.q, again.q) and np.array_equal(refined.sat_angle, again.sat_angle)
+    assert refined.report["iterations"] == again.report["iterations"]
+
+
 def test_goal_out_of_reach_delivers_the_unrefined_path(run_a):
     sc, model = run_a.scenario, run_a.model
     com = model.system_com(sc.start.sat_angle, np.array(sc.start.joints))
