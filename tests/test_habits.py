@@ -119,6 +119,22 @@ def test_no_private_name_is_imported_across_modules():
     assert not bad, bad
 
 
+def test_every_module_has_a_test_file_named_after_it():
+    """planner/x/y.py is tested in tests/planner/x/test_y.py, modelgen/y.py in tests/modelgen/test_y.py
+    (``__main__.py`` in ``test_dunder_main.py``); a package's ``__init__.py`` that defines a function or
+    class, in the package's ``test_<package>.py``."""
+    missing = []
+    for path in sorted([*(REPO / "planner").rglob("*.py"), *(REPO / "modelgen").rglob("*.py")]):
+        name = {"__main__": "dunder_main", "__init__": path.parent.name}.get(path.stem, path.stem)
+        if path.name == "__init__.py" and not any(isinstance(node, (ast.FunctionDef, ast.ClassDef))
+                                                  for node in ast.parse(path.read_text()).body):
+            continue                                    # a package that only re-exports
+        test = REPO / "tests" / path.parent.relative_to(REPO) / f"test_{name}.py"
+        if not test.exists():
+            missing.append(f"{path.relative_to(REPO)} -> {test.relative_to(REPO)}")
+    assert not missing, "modules without their test file:\n" + "\n".join(missing)
+
+
 def test_modules_and_functions_are_small():
     big_modules, long_functions = [], []
     for name, path in modules().items():

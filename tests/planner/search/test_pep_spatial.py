@@ -1,0 +1,100 @@
+"""planner.search.pep_spatial: the attitude samples follow the Haar measure of the tilt ball (angle CDF
+(θ − sin θ)/(T − sin T), isotropic axes, composed with the centre), and on spatial-hinge's Panda with few starts:
+the PEP nodes' layout and counts, and the two refusals (goal out of reach; every solution outside the limits or
+in collision) naming the key, the reason and the counts."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import kstest
+
+from planner.scenario_spatial import SphereObstacle, load_spatial_scenario, quaternion_angle
+from planner.search.pep import NoPEPError
+from planner.search.pep_spatial import find_spatial_peps, sample_attitudes
+from planner.validity.spatial import SpatialChecker, allowed_collisions
+
+HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
+ATTITUDES, STARTS = 2, 4
+
+
+def test_attitude_angles_follow_the_haar_measure_of_the_ball():
+    tilt = math.radians(25)
+    center = np.array([0.5, 0.5, -0.5, 0.5])
+    att = sample_attitudes(center, tilt, 3001, np.random.default_rng(8))
+    assert att.shape == (3001, 4) and np.array_equal(att[0], center)
+    angles = quaternion_angle(att[1:], center)
+    # A uniform rotation's angle has density (1 − cos θ)/π: within the ball, CDF (θ − sin θ)/(T − sin T).
+    p = kstest(angles, lambda x: (x - np.sin(x)) / (tilt - math.sin(tilt))).pvalue
+    assert p > 1e-3, p
+    # The rotation carrying the centre to each sample, δ = c* ⊗ a, has isotropic axes.
+    w, v = center[0], -center[1:]
+    axes = w * att[1:, 1:] + att[1:, :1] * v + np.cross(v, att[1:, 1:])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    np.testing.assert_allclose(axes.mean(axis=0), 0.0, atol=0.05)
+    np.testing.assert_allclose((axes ** 2).mean(axis=0), 1 / 3, atol=0.03)
+
+
+def test_one_attitude_is_the_centre_alone():
+    center = np.array([1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(sample_attitudes(center, 0.1, 1, np.random.default_rng(0)), center[None])
+
+
+@pytest.fixture(scope="module")
+def hinge():
+    from planner.model.spatial import load_spatial_model
+    sc = load_spatial_scenario(HINGE)
+    sm = load_spatial_model(sc.robot.path)
+    e0, q0 = np.array(sc.start.sat_quat), np.array(sc.start.joints)
+    com = sm.system_com(e0, q0)
+    allowed = allowed_collisions(sc.robot, lambda q: sm.fn["joint_positions"].batch(np.tile(e0, (len(q), 1)), q, com),
+                                 samples=300)
+    return sc, sm, com, allowed
+
+
+def test_pep_nodes_are_at_rest_at_the_goal_within_the_tilt(hinge):
+    sc, sm, com, allowed = hinge
+    checker = SpatialChecker(sc.robot, sc.obstacles, sc.margin, allowed)
+    peps = find_spatial_peps(sm.model, sc, checker, com, attitudes=ATTITUDES, starts=STARTS, consistent=False)
+    n = sm.model.n
+    assert not peps.consistent and peps.attitudes_sampled == ATTITUDES and len(peps.nodes)
+    assert peps.nodes.shape[1] == 7 + 2 * n and np.all(peps.nodes[:, 4 + n:] == 0.0)
+    # The counts: distinct solutions, of them outside the limits, of the rest in collision; the others are kept.
+    assert peps.solutions == len(peps.nodes) + peps.outside_limits + peps.in_collision <= ATTITUDES * STARTS
+    for node in peps.nodes:
+        e, q = node[:4], node[4:4 + n]
+        assert quaternion_angle(e, sc.start.sat_quat) <= sc.goal.satellite_max_tilt + 1e-12
+        tip = sm.model.fn["tip_pose"](e, q, com)
+        assert np.linalg.norm(tip[:3] - sc.goal.tip_position) < 1e-9
+        assert quaternion_angle(tip[3:], sc.goal.tip_quat) < 1e-6
+        assert checker.within_limits(q)
+
+
+def test_a_goal_out_of_reach_is_refused_as_unreachable(hinge):
+    sc, sm, com, allowed = hinge
+    far = dataclasses.replace(sc, goal=dataclasses.replace(sc.goal, tip_position=(5.0, 0.0, 0.0)))
+    with pytest.raises(NoPEPError) as err:
+        find_spatial_peps(sm.model, far, SpatialChecker(sc.robot, [], sc.margin, allowed), com,
+                          attitudes=ATTITUDES, starts=STARTS)
+    e = err.value
+    assert e.reason == "unreachable" and e.key == "goal.tip_position" and str(HINGE.name) in str(e)
+    assert (f"no inverse-kinematics solution for {ATTITUDES} satellite attitudes within 10 deg of the start "
+            f"({STARTS} starts each)") in str(e)
+
+
+def test_a_goal_inside_an_obstacle_is_refused_with_the_counts(hinge):
+    sc, sm, com, allowed = hinge
+    # A sphere around the goal: every solution that is within the limits collides.
+    blocked = SpatialChecker(sc.robot, [SphereObstacle(tuple(sc.goal.tip_position), 0.2)], sc.margin, allowed)
+    with pytest.raises(NoPEPError) as err:
+        find_spatial_peps(sm.model, sc, blocked, com, attitudes=ATTITUDES, starts=STARTS)
+    e = err.value
+    assert e.reason == "limits+collision" and e.key == "goal.tip_position"
+    found = re.search(r"of (\d+) solutions .*, (\d+) are outside the joint limits and (\d+) in collision", str(e))
+    assert found, str(e)
+    solutions, outside, colliding = map(int, found.groups())
+    assert solutions == outside + colliding > 0
