@@ -265,13 +265,18 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
         z = ca.vertcat(node[:n + 1], node[n + 2:])
         h = step_total / RK4_SUBSTEPS
         rows = []
-        for _ in range(RK4_SUBSTEPS):
-            k1 = f_rhs(z, torque)
+        k1 = f_rhs(z, torque)
+        for step in range(RK4_SUBSTEPS):
             k2 = f_rhs(z + h / 2 * k1, torque)
             k3 = f_rhs(z + h / 2 * k2, torque)
             k4 = f_rhs(z + h * k3, torque)
             z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            rows.append(ca.vertcat(z[:n + 1], f_rate(z), z[n + 1:]).T)
+            # A row's satellite rate is the next substep's k1[0] (the same expression of the same
+            # state): only the last row evaluates f_rate.
+            last = step == RK4_SUBSTEPS - 1
+            if not last:
+                k1 = f_rhs(z, torque)
+            rows.append(ca.vertcat(z[:n + 1], f_rate(z) if last else k1[0], z[n + 1:]).T)
         return ca.vertcat(*rows)
 
     # PVM (paper Eqs. 22-24): pseudo-velocity toward the seed, the achievable joint rate

@@ -1,6 +1,6 @@
 """Generator settings that are part of the cache key (imported without SymPy or CasADi)."""
 
-GENERATOR_VERSION = "10"
+GENERATOR_VERSION = "11"
 CFLAGS = ("-fPIC", "-std=c99")       # every translation unit; the optimisation level per unit below
 KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kernels/)
 # The generated code in three translation units, compiled in parallel, each as much optimised as

@@ -205,22 +205,28 @@ def build_spatial_functions(robot: SpatialRobot) -> list[ca.Function]:
     zc, _ = zch.reduced_bias(zv)
     zacc = cholesky_solve(zch.reduced_inertia(), u - zc)
     zw = zch.J_w @ zv
-    f_rhs = ca.Function(f"{name}_rhs", [z, u], [ca.cse(ca.vertcat(0.5 * quat_mul(z[:4], ca.vertcat(0, zw)),
-                                                                    zv, zacc))], ["z", "u"], ["dz"])
+    f_rhs = ca.Function(f"{name}_rhs", [z, u], ca.cse([ca.vertcat(0.5 * quat_mul(z[:4], ca.vertcat(0, zw)), zv, zacc),
+                                                       zw]), ["z", "u"], ["dz", "omega"])
     f_omega = ca.Function(f"{name}_omega", [q, dq], [ca.cse(omega)], ["q", "dq"], ["omega"])
 
     def rk4_states(node, torque, step_total):
         zz = ca.vertcat(node[:4 + n], node[7 + n:])
         h = step_total / RK4_SUBSTEPS
         rows = []
-        for _ in range(RK4_SUBSTEPS):
-            k1 = f_rhs(zz, torque)
-            k2 = f_rhs(zz + h / 2 * k1, torque)
-            k3 = f_rhs(zz + h / 2 * k2, torque)
-            k4 = f_rhs(zz + h * k3, torque)
+        k1, _ = f_rhs(zz, torque)
+        for step in range(RK4_SUBSTEPS):
+            k2 = f_rhs(zz + h / 2 * k1, torque)[0]
+            k3 = f_rhs(zz + h / 2 * k2, torque)[0]
+            k4 = f_rhs(zz + h * k3, torque)[0]
             zz = zz + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             zz = ca.vertcat(zz[:4] / ca.norm_2(zz[:4]), zz[4:])
-            rows.append(ca.vertcat(zz[:4 + n], f_omega(zz[4:4 + n], zz[4 + n:]), zz[4 + n:]).T)
+            # A row's ω is what the next substep's k1 computes at the same state (the same
+            # expression, J_ω(q) dq): only the last row evaluates f_omega.
+            if step < RK4_SUBSTEPS - 1:
+                k1, omega = f_rhs(zz, torque)
+            else:
+                omega = f_omega(zz[4:4 + n], zz[4 + n:])
+            rows.append(ca.vertcat(zz[:4 + n], omega, zz[4 + n:]).T)
         return ca.vertcat(*rows)
 
     # PVM torque (SX), then the MX propagation.
