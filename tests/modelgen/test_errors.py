@@ -1,6 +1,6 @@
-"""modelgen.errors: the build errors' types, that they cross process boundaries, that the module loads
-without SymPy or CasADi, and how the command line treats each (FolderInUse is bad input, exit 2; any
-other BuildError is a failed build, exit 1)."""
+"""modelgen.errors: the build errors' types, that they cross process boundaries and that the module loads
+without SymPy or CasADi.  (How the command line treats each, FolderInUse as bad input with exit 2 and any
+other BuildError as a failed build with exit 1, is tests/planner/cli/test_main.py's.)"""
 from __future__ import annotations
 
 import pickle
@@ -32,19 +32,3 @@ def test_module_imports_without_sympy_or_casadi():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[2]).stdout
     assert out.strip() == "[]"
-
-
-@pytest.mark.parametrize("error, code, prefix", [
-    (FolderInUse("/x/robot is not a generated model folder"), 2, "spacerrt: error: "),
-    (BuildError("linking libx.so failed"), 1, "spacerrt: model build failed: ")],
-    ids=["folder in use: bad input", "build error: failed"])
-def test_command_line_exit_code_and_message_per_error(monkeypatch, capsys, error, code, prefix):
-    import planner.cli.model as cli_model
-    from planner.cli import main
-
-    def fail(*args, **kwargs):
-        raise error
-
-    monkeypatch.setattr(cli_model, "ensure_built", fail)
-    assert main(["modelgen", "any.toml"]) == code
-    assert capsys.readouterr().err == prefix + str(error) + "\n"

@@ -55,11 +55,13 @@ def test_the_robot_is_generated_and_compiled_in_a_temporary_folder_that_is_remov
     assert not folder.exists() and list(tmp.iterdir()) == []
 
 
-def test_every_function_of_the_model_gets_two_positive_timings(benchmark):
+def test_every_function_of_the_model_gets_two_timings_in_microseconds(benchmark):
     figures = benchmark[0]
     assert list(figures) == list(load_model(ROBOT).fn)
     for kind, (single, batched) in figures.items():
-        assert 0 < single < 1e5 and 0 < batched < 1e5, (kind, single, batched)      # us, finite
+        # In us: a call from Python through ctypes costs far more than 0.01 us on any machine (a figure in
+        # seconds would be about 1e-6), and a batch of 3 carries that call's overhead over 3 items.
+        assert 0.01 < single < 1e5 and 0.01 < batched < 1e5, (kind, single, batched)
 
 
 def test_the_printout_has_a_line_per_function_and_the_kernels_floor(benchmark):

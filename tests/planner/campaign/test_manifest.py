@@ -7,9 +7,9 @@ import datetime as dt
 import hashlib
 import json
 import os
-import platform
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -160,8 +160,11 @@ def test_git_commit_is_heads_hash_or_none_outside_a_checkout(tmp_path):
 
 def test_machine_info_describes_this_machine():
     info = machine_info()
-    assert info["cpu_count"] == os.cpu_count() and info["machine"] == platform.machine()
-    assert info["python"] == "{}.{}.{}".format(*platform.python_version_tuple())
+    assert set(info) == {"platform", "machine", "processor", "cpu_count", "python", "hostname"}
+    # Against the interpreter's and the kernel's own records, not the platform module it reads.
+    assert info["cpu_count"] == os.cpu_count() and info["machine"] == os.uname().machine
+    assert info["python"] == "{}.{}.{}".format(*sys.version_info[:3])
+    assert info["hostname"] == os.uname().nodename and info["processor"] != ""      # None rather than empty
     json.dumps(info)
 
 

@@ -1,5 +1,6 @@
-"""planner.io.spatial_csv: the spatial trajectory file's columns, a write/read round trip, and the unit
-quaternion check (its tolerance, the line and the columns it names) for any number of joints."""
+"""planner.io.spatial_csv: the spatial trajectory file's columns, a write/read round trip, quaternions of
+either sign read back sign-continuous, and the unit quaternion check (its tolerance, the line and the
+columns it names) for any number of joints."""
 from __future__ import annotations
 
 import csv
@@ -50,6 +51,21 @@ def test_write_then_read_round_trips_every_column(tmp_path, n):
     back = read_spatial_csv(path, n)
     for name in ("t", "attitude", "sat_position", "q", "tip"):
         np.testing.assert_allclose(getattr(back, name), getattr(traj, name), rtol=5e-10, atol=1e-15)
+
+
+def test_quaternions_of_either_sign_come_back_sign_continuous(tmp_path):
+    """q and -q are one rotation: a file whose writer flipped some rows reads as the unflipped trajectory."""
+    traj = trajectory(2, samples=8, seed=4)
+    flip = np.array([1, -1, -1, 1, -1, 1, 1, -1.0])[:, None]
+    written = SimpleNamespace(**{**vars(traj), "attitude": traj.attitude * flip,
+                                 "tip": np.column_stack([traj.tip[:, :3], traj.tip[:, 3:] * flip[::-1]])})
+    path = tmp_path / "trajectory.csv"
+    write_spatial_csv(written, path)
+    back = read_spatial_csv(path, 2)
+    # The first row keeps its sign (the satellite's is +, the tip's -); every later row follows its neighbour.
+    np.testing.assert_allclose(back.attitude, traj.attitude, rtol=5e-10, atol=1e-15)
+    np.testing.assert_allclose(back.tip[:, 3:], -traj.tip[:, 3:], rtol=5e-10, atol=1e-15)
+    np.testing.assert_allclose(back.tip[:, :3], traj.tip[:, :3], rtol=5e-10, atol=1e-15)
 
 
 def test_spatial_planned_trajectory_from_a_trajectory_takes_float_arrays():

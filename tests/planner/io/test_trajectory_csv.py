@@ -57,6 +57,11 @@ def test_write_then_read_gives_the_leading_columns_to_ten_significant_digits(tmp
     for name in ("t", "sat_angle", "q", "sat_position", "tip"):
         np.testing.assert_allclose(getattr(back, name), getattr(traj, name), rtol=5e-10, atol=1e-300)
     assert back.q.shape == (5, 3) and back.sat_position.shape == (5, 2) and back.tip.shape == (5, 3)
+    # Every written column, the trailing ones the reader skips too, in the documented order (read by NumPy).
+    written = np.loadtxt(path, delimiter=",", skiprows=1)
+    want = np.column_stack([traj.t, traj.sat_angle, traj.q, traj.sat_position, traj.tip, traj.sat_rate, traj.dq,
+                            traj.torque])
+    np.testing.assert_allclose(written, want, rtol=5e-10, atol=1e-300)
 
 
 def test_planned_trajectory_from_a_trajectory_takes_float_arrays():

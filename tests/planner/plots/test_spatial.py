@@ -22,7 +22,7 @@ from planner.plots import spatial as plots
 from planner.report import PlanStatus
 from planner.scenario_spatial import SphereObstacle, load_spatial_scenario
 from planner.spatial.context import SpatialTipErrors
-from planner.spatial.quaternion import quat_angle, quat_mul
+from planner.spatial.quaternion import quat_mul
 from planner.spatial.timing import time_parametrise_spatial
 
 HANDLE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_handle.toml"
@@ -106,7 +106,10 @@ def test_time_histories_show_roll_pitch_yaw_tilt_joints_torques_and_the_goal_dis
     sat, joints, torques, distance = figures[0].axes
     for line, expected in zip(sat.lines[:3], (roll, pitch, yaw)):
         np.testing.assert_allclose(line.get_ydata(), np.degrees(expected), atol=1e-9)
-    tilt = np.degrees(quat_angle(attitude, result.scenario.start.sat_quat))
+    # The angle of the rotation from the start's attitude, 2 acos |<e0, e>| (not quat_angle's atan2 form).
+    cosine = np.abs(attitude @ np.asarray(result.scenario.start.sat_quat, float))
+    tilt = np.degrees(2 * np.arccos(np.clip(cosine, 0.0, 1.0)))
+    assert tilt[-1] > 10.0                                          # the check can fail: the satellite does turn
     np.testing.assert_allclose(sat.lines[3].get_ydata(), tilt, atol=1e-9)
     assert [line.get_label() for line in sat.lines[:4]] == ["roll", "pitch", "yaw", "tilt"]
     assert sat.lines[4].get_ydata()[0] == pytest.approx(10.0)        # the tilt bound, 10 deg

@@ -1,7 +1,8 @@
 """planner.refine.nlp, the block assembly of sparse NLPs: sparsity from triplets against a dense matrix, a small
 problem solved to its hand-worked optimum and multiplier, and the assembled derivatives (objective gradient,
 constraint Jacobian, upper-triangular Lagrangian Hessian with repeated entries summed, curvature left out where
-asked) against the derivatives written out by hand."""
+asked, a block whose instances name the larger index first) against the derivatives written out by hand, by the
+SX functions and by a block's compiled functions (batch callbacks over its instances)."""
 from __future__ import annotations
 
 import casadi as ca
@@ -69,3 +70,37 @@ def test_the_assembled_derivatives_are_the_hand_written_ones(curvature):
     hess = np.array(ca.densify(solver.get_function("nlp_hess_l")(x, [], lam_f, lam_g)))
     expected = lam_f * h + (lam_g[0] * np.diag([2.0, 2.0, 0.0, 0.0]) if curvature else 0.0)
     np.testing.assert_allclose(hess, np.triu(expected), rtol=1e-14)
+
+
+class _Stub:
+    """A compiled function as a block brings it: ``outputs`` [(name, rows, cols)] and ``batch`` over rows."""
+
+    def __init__(self, fn, rows):
+        self.fn, self.outputs = fn, [("values", rows, 1)]
+
+    def batch(self, *args):
+        return np.array([np.ravel(self.fn(*[a[k] for a in args])) for k in range(len(args[0]))])
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["SX", "compiled"])
+def test_a_block_over_reversed_index_pairs_fills_the_upper_triangle(compiled):
+    # r = z0 z1 over (x3, x0) and (x2, x1): g = (x3 x0, x2 x1); ∇²(λ0 x3 x0 + λ1 x2 x1) has (0, 3) = λ0 and
+    # (1, 2) = λ1, which the upper triangle must hold although each instance names the larger index first.
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 1)
+    prod = ca.Function("prod", [z, p], [z[0] * z[1]])
+    stubs = None
+    if compiled:
+        # The compiled residual, Jacobian (nonzeros (0, 0), (0, 1)) and Hessian (nonzero (0, 1)), written out.
+        stubs = (_Stub(lambda z: z[0] * z[1], 1), _Stub(lambda z: [z[1], z[0]], 2), _Stub(lambda z, l: l, 1))
+    block = Block(prod, np.array([[3, 0], [2, 1]]), np.zeros((2, 1)), compiled=stubs)
+    h = np.diag([1.0, 2.0, 3.0, 4.0])
+    solver, m = build_solver([block], 4, ca.sparsify(ca.DM(h)), np.zeros(4), OPTS)
+    assert m == 2
+    x, lam_f, lam_g = np.array([0.3, -1.2, 0.7, 2.0]), 0.5, np.array([1.5, -2.5])
+    g, jac = solver.get_function("nlp_jac_g")(x, [])
+    np.testing.assert_allclose(np.array(g).ravel(), [x[3] * x[0], x[2] * x[1]], rtol=1e-14)
+    np.testing.assert_allclose(np.array(ca.densify(jac)), [[x[3], 0, 0, x[0]], [0, x[2], x[1], 0]], rtol=1e-14)
+    hess = np.array(ca.densify(solver.get_function("nlp_hess_l")(x, [], lam_f, lam_g)))
+    expected = lam_f * h
+    expected[0, 3], expected[1, 2] = lam_g
+    np.testing.assert_allclose(hess, expected, rtol=1e-14)
