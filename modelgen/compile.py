@@ -19,10 +19,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .errors import BuildError
-from .settings import CFLAGS, KERNEL_OPT, NATIVE_FLAGS, NATIVE_UNITS, OPT_GROUPS, PORTABLE_ENV
+from .settings import CFLAGS, KERNEL_OPT, LIBRARY_FLAGS, NATIVE_FLAGS, NATIVE_UNITS, OPT_GROUPS, PORTABLE_ENV
 
 __all__ = ["KERNELS", "COMPILER", "kernel_sources", "generated_sources", "compile_into", "build_stamp", "flags",
-           "native_requested", "machine_flags", "cpu_fingerprint", "stamp_matches"]
+           "native_requested", "machine_flags", "requested_flags", "cpu_fingerprint", "stamp_matches"]
 
 KERNELS = Path(__file__).resolve().parent / "kernels"
 COMPILER = "cc"
@@ -60,9 +60,15 @@ def _compiler_accepts(options: tuple[str, ...]) -> bool:
 
 
 def machine_flags() -> list[str]:
-    """The flags the hot units get on this machine: :data:`NATIVE_FLAGS` when asked for and the
-    compiler accepts them (a compiler or architecture without ``-march=native`` builds without)."""
-    return list(NATIVE_FLAGS) if native_requested() and _compiler_accepts(NATIVE_FLAGS) else []
+    """The flags the hot units get on this machine: :data:`LIBRARY_FLAGS`, and :data:`NATIVE_FLAGS`
+    unless a portable build is asked for, each where the compiler accepts it (a compiler or
+    architecture without ``-march=native`` builds without)."""
+    return [f for f in requested_flags() if _compiler_accepts((f,))]
+
+
+def requested_flags() -> list[str]:
+    """The machine flags a build asks for (:func:`machine_flags` keeps those the compiler takes)."""
+    return [*LIBRARY_FLAGS, *(NATIVE_FLAGS if native_requested() else ())]
 
 
 def cpu_fingerprint() -> str:
@@ -122,7 +128,8 @@ def build_stamp(robot, folder: Path) -> dict:
                *kernel_sources(robot), KERNELS / "kernels.h"]
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
-            "compiler": COMPILER, "native": native, "cpu": cpu_fingerprint() if native else None}
+            "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),
+            "cpu": cpu_fingerprint() if native else None}
 
 
 def stamp_matches(robot, folder: Path, recorded: dict) -> bool:

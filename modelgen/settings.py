@@ -18,6 +18,10 @@ OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothin
 # no contraction and no -ffast-math, and libm picks its variant at run time whatever the flags.
 # It is a build setting, not part of the cache key: the generated C does not depend on it.
 NATIVE_FLAGS = ("-march=native",)
+# And calls inside the library go direct instead of through its symbol table (no interposition of
+# the library's own functions, which nothing here needs): a further 4 % off the 7-joint extension,
+# the same doubles.  Kept in portable builds too; each flag is left out where the compiler refuses it.
+LIBRARY_FLAGS = ("-fno-semantic-interposition",)
 NATIVE_UNITS = ("", "kernels")        # the generated group "" and the hand-written kernels
 PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
 """Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""

@@ -119,7 +119,7 @@ def test_native_build_unless_the_portable_variable_says_so(monkeypatch, value, n
         monkeypatch.setenv(PORTABLE_ENV, value)
     assert mc.native_requested() is native
     if not native:
-        assert mc.machine_flags() == [] and mc.build_stamp(PLANAR, mc.KERNELS)["cpu"] is None
+        assert "-march=native" not in mc.machine_flags() and mc.build_stamp(PLANAR, mc.KERNELS)["cpu"] is None
 
 
 def test_no_compiler_on_path_is_a_build_error_naming_it(units, monkeypatch):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from modelgen import compile as mc
-from modelgen.settings import NATIVE_FLAGS, PORTABLE_ENV
+from modelgen.settings import LIBRARY_FLAGS, NATIVE_FLAGS, PORTABLE_ENV
 
 REPO = Path(__file__).resolve().parents[2]
 PLANAR = SimpleNamespace(kind="planar", c_name="x")
@@ -45,18 +45,21 @@ def test_only_the_hot_unit_is_compiled_for_this_cpu(units, monkeypatch):
     cmds = compiled_flags(units, monkeypatch)
     native = {name for name, cmd in cmds.items() if all(f in cmd for f in NATIVE_FLAGS)}
     assert native == {"x.c"}
+    # The library flags, where the compiler takes them, go to the same units and no others.
+    assert {name for name, cmd in cmds.items() if set(LIBRARY_FLAGS) & set(cmd)} <= {"x.c"}
     stamp = json.loads((units / "build" / "stamp.json").read_text())
     assert stamp["native"] is True and stamp["cpu"] == mc.cpu_fingerprint()
-    assert stamp["machine_flags"] == list(NATIVE_FLAGS)
+    assert stamp["machine_flags"] == mc.machine_flags() and set(NATIVE_FLAGS) <= set(stamp["machine_flags"])
 
 
 def test_a_portable_build_uses_no_native_flag_and_says_so(units, monkeypatch):
     monkeypatch.setenv(PORTABLE_ENV, "1")
-    assert mc.machine_flags() == []
+    assert not set(NATIVE_FLAGS) & set(mc.machine_flags())
     cmds = compiled_flags(units, monkeypatch)
     assert not any(f in cmd for cmd in cmds.values() for f in NATIVE_FLAGS)
     stamp = json.loads((units / "build" / "stamp.json").read_text())
-    assert (stamp["native"], stamp["cpu"], stamp["machine_flags"]) == (False, None, [])
+    assert (stamp["native"], stamp["cpu"]) == (False, None)
+    assert not set(NATIVE_FLAGS) & set(stamp["machine_flags"])
 
 
 def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):
@@ -66,6 +69,7 @@ def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):
     # must not rebuild at every load.
     assert mc.stamp_matches(PLANAR, units, now | {"machine_flags": []})
     assert not mc.stamp_matches(PLANAR, units, now | {"cpu": "another cpu"})
+    assert not mc.stamp_matches(PLANAR, units, now | {"requested_flags": list(NATIVE_FLAGS)})    # flags changed
     monkeypatch.setenv(PORTABLE_ENV, "1")
     assert not mc.stamp_matches(PLANAR, units, now)        # built native, a portable build asked for
 
@@ -85,6 +89,11 @@ def test_the_cpu_fingerprint_follows_the_feature_flags(monkeypatch, tmp_path):
     assert cpuinfo("fpu sse2 avx2") != cpuinfo("fpu sse2")
 
 
+def built_with(model) -> set:
+    """The machine flags a loaded model's library was compiled with (its build stamp)."""
+    return set(json.loads((Path(model.library).parent / "stamp.json").read_text())["machine_flags"])
+
+
 def copy_model(name: str, root: Path) -> None:
     """The committed generated sources of a repository robot, without its library."""
     shutil.copytree(REPO / "generated" / name, root / name, ignore=shutil.ignore_patterns("build", ".lock"))
@@ -96,12 +105,12 @@ def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_pat
     from planner.pipeline import plan
 
     native = repository_models["cbk_pan_planar_3dof"]
-    if not json.loads((Path(native.library).parent / "stamp.json").read_text())["machine_flags"]:
+    if not set(NATIVE_FLAGS) <= built_with(native):
         pytest.skip("the repository's library was not built with native flags")
     copy_model("cbk-pan-planar-3dof", tmp_path)
     monkeypatch.setenv(PORTABLE_ENV, "1")
     portable = load_model(REPO / "params" / "robots" / "cbk_pan_planar_3dof.toml", tmp_path, log=lambda m: None)
-    assert not json.loads((Path(portable.library).parent / "stamp.json").read_text())["machine_flags"]
+    assert not set(NATIVE_FLAGS) & built_with(portable)
     runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
                  smooth=False, refine=False, verify=False) for m in (native, portable)]
     a, b = (r.search for r in runs)
@@ -117,7 +126,7 @@ def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models,
     from planner.model import load_model
 
     native = repository_models["ur5_servicer_6dof"]
-    if not json.loads((Path(native.library).parent / "stamp.json").read_text())["machine_flags"]:
+    if not set(NATIVE_FLAGS) <= built_with(native):
         pytest.skip("the repository's library was not built with native flags")
     copy_model("ur5-servicer-6dof", tmp_path)
     monkeypatch.setenv(PORTABLE_ENV, "1")
