@@ -122,8 +122,9 @@ def test_no_private_name_is_imported_across_modules():
 def test_every_module_has_a_test_file_named_after_it():
     """planner/x/y.py is tested in tests/planner/x/test_y.py, modelgen/y.py in tests/modelgen/test_y.py
     (``__main__.py`` in ``test_dunder_main.py``); a package's ``__init__.py`` that defines a function or
-    class, in the package's ``test_<package>.py``."""
-    missing = []
+    class, in the package's ``test_<package>.py``; the file holds at least one test function (an empty or
+    placeholder file is no test)."""
+    missing, empty = [], []
     for path in sorted([*(REPO / "planner").rglob("*.py"), *(REPO / "modelgen").rglob("*.py")]):
         name = {"__main__": "dunder_main", "__init__": path.parent.name}.get(path.stem, path.stem)
         if path.name == "__init__.py" and not any(isinstance(node, (ast.FunctionDef, ast.ClassDef))
@@ -132,7 +133,11 @@ def test_every_module_has_a_test_file_named_after_it():
         test = REPO / "tests" / path.parent.relative_to(REPO) / f"test_{name}.py"
         if not test.exists():
             missing.append(f"{path.relative_to(REPO)} -> {test.relative_to(REPO)}")
+        elif not any(isinstance(node, ast.FunctionDef) and node.name.startswith("test_")
+                     for node in ast.walk(ast.parse(test.read_text()))):
+            empty.append(str(test.relative_to(REPO)))
     assert not missing, "modules without their test file:\n" + "\n".join(missing)
+    assert not empty, "test files without a test function:\n" + "\n".join(empty)
 
 
 def test_modules_and_functions_are_small():

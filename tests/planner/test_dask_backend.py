@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import platform
-import uuid
 
 import numpy
 import pytest
@@ -225,10 +224,14 @@ def test_an_exception_in_on_result_reaches_the_caller(backend):
 
 
 def test_the_initializer_runs_once_per_call_before_its_jobs_and_again_for_another(backend, monkeypatch):
+    """The worker (a thread of this process) runs a call's initializer before its first job, not before the
+    others; another call with other arguments runs it again; one with the same initializer and arguments as
+    the last does not (the docstring's token)."""
     monkeypatch.setenv(ENV, "")
-    a, b = uuid.uuid4().hex[:6], uuid.uuid4().hex[:6]
+    monkeypatch.setitem(dask_backend._ACTIVE, "token", None)      # whatever an earlier run left in this process
+    a, b = "first", "second"
     seen = []
-    for tag in (a, b):
+    for tag in (a, b, b):
         backend.run(_job, [1, 2, 3], on_result=lambda j, v: seen.append((tag, v[1])), initializer=_initialize,
                     initargs=(tag,))
-    assert seen == [(a, f"{a};")] * 3 + [(b, f"{a};{b};")] * 3
+    assert seen == [(a, "first;")] * 3 + [(b, "first;second;")] * 6

@@ -37,22 +37,39 @@ def test_every_spatial_planner_names_a_spatial_search_that_resolves():
 
 
 def test_the_spatial_pipeline_runs_the_registrys_spatial_search(monkeypatch):
-    """A planner entry's spatial search is what plan_spatial calls (no list of searches elsewhere)."""
+    """A planner entry's spatial search is what plan_spatial calls (no list of searches elsewhere), with the
+    context, the scenario's space, the PEP nodes, a generator of the run's seed and the overridden iterations.
+    The PEPs (about 2 s of inverse kinematics) are stood in for: only what the search is handed matters."""
     import dataclasses
     from pathlib import Path
+    from types import SimpleNamespace
+
+    import numpy as np
 
     from planner.spatial import pipeline
+    from planner.spatial.context import SpatialContext
 
     class Called(Exception):
         pass
 
-    def fake_search(ctx, space, peps, rng, *, entry, iterations, progress):
-        raise Called(entry.name, iterations)
+    peps = SimpleNamespace(nodes=np.arange(6.0).reshape(2, 3))
+
+    def fake_search(ctx, space, nodes, rng, *, entry, iterations, progress):
+        raise Called(ctx, space, nodes, rng, entry.name, iterations, progress)
 
     monkeypatch.setattr(sys.modules[__name__], "fake_search", fake_search, raising=False)
+    monkeypatch.setattr(pipeline, "find_spatial_peps", lambda *args, **kwargs: peps)
     entry = dataclasses.replace(registry.get("birrt-bias"), spatial_search=f"{__name__}:fake_search")
     monkeypatch.setitem(registry.PLANNERS, "birrt-bias", entry)
     scenario = Path(__file__).resolve().parents[2] / "params" / "scenarios" / "spatial_handle.toml"
     with pytest.raises(Called) as call:
-        pipeline.plan_spatial(scenario, iterations=7, planner="birrt-bias")
-    assert call.value.args == ("birrt-bias", 7)
+        pipeline.plan_spatial(scenario, iterations=7, seed=5, planner="birrt-bias")
+    ctx, space, nodes, rng, name, iterations, progress = call.value.args
+    assert (name, iterations, progress) == ("birrt-bias", 7, None)
+    assert isinstance(ctx, SpatialContext) and ctx.scenario.settings.planner == "birrt-bias"
+    assert nodes is peps.nodes
+    # The scenario's own space: its joint limits and its start attitude as the centre of the tilt ball.
+    np.testing.assert_array_equal(space.q_low, [link.joint_limits[0] for link in ctx.scenario.robot.links])
+    np.testing.assert_array_equal(space.center, ctx.scenario.start.sat_quat)
+    # The generator of seed 5: its next draws are a fresh default_rng(5)'s.
+    np.testing.assert_array_equal(rng.random(4), np.random.default_rng(5).random(4))

@@ -115,7 +115,12 @@ def test_screened_triples_are_the_near_ones_and_their_slabs_are_bounded(setup):
         # less, but at least 0.5 mm except on the first segment (at the fixed start).
         assert np.all(hw <= 0.0015 + 1e-18) and np.all(hw[1:] >= 0.00025 - 1e-18)
         np.testing.assert_allclose(hw[gap >= 0.003], 0.0015)
+        # Less room than extra_margin (here only at the start, 1.3 mm off an obstacle): half its own clearance.
+        close = gap < 0.003
+        np.testing.assert_allclose(hw[close], np.maximum(gap[close], np.where(np.flatnonzero(close) == 0, 0.0,
+                                                                              0.0005)) / 2, rtol=1e-12)
     assert sum(len(ks) for ks in p.active) > 0
+    assert any(gap[0] < 0.003 for gap in gaps)          # the case above is met
 
 
 def test_a_solve_ends_exactly_at_the_goal_with_the_start_fixed(setup):

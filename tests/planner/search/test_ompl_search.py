@@ -26,8 +26,13 @@ ROOT = Path(__file__).resolve().parents[3]
 
 def test_the_probe_names_the_missing_package_and_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "ompl", None)          # as if ompl were not installed
-    reason = unavailable(registry.get("ompl-rrt"))
-    assert reason.startswith("the optional package ompl is not installed") and INSTALL_HINT in reason
+    try:
+        import ompl  # noqa: F401
+    except ImportError as exc:
+        import_error = str(exc)                             # Python's own words, passed on
+    assert INSTALL_HINT == 'pip install "spacerrt[ompl]"'    # the README's
+    assert unavailable(registry.get("ompl-rrt")) == \
+        f'the optional package ompl is not installed (pip install "spacerrt[ompl]"): {import_error}'
 
 
 def test_the_probe_names_a_class_this_ompl_lacks(monkeypatch):
@@ -75,7 +80,7 @@ def test_a_run_whose_budget_is_spent_stops_at_once():
     assert s["status"] == "Timeout" and s["exact"] is False and s["time_to_solution_s"] is None
     assert s["budget_s"] == 0.5 and s["max_propagations"] is None
     assert s["library"] == f"ompl {version('ompl')}" and s["library_seed"] == 7        # seed + 1
-    assert s["attempts"] == s["propagations"] == 0 and s["nodes"] == [s["tree_vertices"]]
+    assert s["attempts"] == s["propagations"] == 0 and s["nodes"] == [s["tree_vertices"]] == [1]      # the start
     tree, = result.trees
     assert len(tree) == 1 and result.pair == (0, -1)
     np.testing.assert_array_equal(tree.nodes[0, 1:ctx.model.n + 1], ctx.start_q)

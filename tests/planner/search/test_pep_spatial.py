@@ -1,7 +1,8 @@
 """planner.search.pep_spatial: the attitude samples follow the Haar measure of the tilt ball (angle CDF
 (θ − sin θ)/(T − sin T), isotropic axes, composed with the centre), and on spatial-hinge's Panda with few starts:
 the PEP nodes' layout and counts, and the two refusals (goal out of reach; every solution outside the limits or
-in collision) naming the key, the reason and the counts."""
+in collision) naming the key, the reason and the counts; by default the roots are attitude-consistent
+(the attitude a straight joint path from the start reaches)."""
 from __future__ import annotations
 
 import dataclasses
@@ -72,6 +73,25 @@ def test_pep_nodes_are_at_rest_at_the_goal_within_the_tilt(hinge):
         assert np.linalg.norm(tip[:3] - sc.goal.tip_position) < 1e-9
         assert quaternion_angle(tip[3:], sc.goal.tip_quat) < 1e-6
         assert checker.within_limits(q)
+
+
+def test_consistent_peps_sit_at_the_attitude_the_straight_joint_path_from_the_start_reaches(hinge):
+    """The default: each root is a fixed point ε = ε₀ ⊗ δ(q₀, q) (δ the model's attitude_increment along the
+    straight joint path), at the goal pose, within the tilt."""
+    from planner.spatial.quaternion import quat_mul
+    sc, sm, com, allowed = hinge
+    checker = SpatialChecker(sc.robot, sc.obstacles, sc.margin, allowed)
+    peps = find_spatial_peps(sm.model, sc, checker, com, attitudes=ATTITUDES, starts=STARTS)
+    n, e0, q0 = sm.model.n, np.array(sc.start.sat_quat), np.array(sc.start.joints)
+    assert peps.consistent and len(peps.nodes) and np.all(peps.nodes[:, 4 + n:] == 0.0)
+    for node in peps.nodes:
+        e, q = node[:4], node[4:4 + n]
+        reached = quat_mul(e0, np.ravel(sm.model.fn["attitude_increment"](q0, q)))
+        assert quaternion_angle(e, reached) < 1e-6
+        assert quaternion_angle(e, e0) <= sc.goal.satellite_max_tilt
+        tip = sm.model.fn["tip_pose"](e, q, com)
+        assert np.linalg.norm(tip[:3] - sc.goal.tip_position) < 1e-9
+        assert quaternion_angle(tip[3:], sc.goal.tip_quat) < 1e-6
 
 
 def test_a_goal_out_of_reach_is_refused_as_unreachable(hinge):

@@ -126,5 +126,9 @@ def test_an_attitude_stored_as_its_negative_is_the_same_attitude(ctx, trees):
     flipped.add(t2.nodes[1], 0, t2.edges[1])
     flipped.add(_node(ctx, qb2, sign=-1.0), 0, _edge(ctx, qp, qb2))
     again = dataclasses.replace(result, trees=[result.trees[0], flipped])
-    _, info = choose_connection(ctx, again)
-    assert info["candidates"] == 2
+    # With the goal at the end of the path through it, that pair is chosen at its distance of 0.08: were −ε
+    # four units away in the pairs' embedding (|2ε − (−2ε)|), it would not even be a candidate.
+    end = connected_path(ctx, again, (1, 2))
+    _, info = choose_connection(_with_goal(ctx, end.attitude[-1], end.q[-1]), again)
+    assert info["candidates"] == 2 and info["pair"] == [1, 2]
+    assert info["pair_distance"] == pytest.approx(0.08)

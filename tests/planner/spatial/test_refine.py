@@ -131,7 +131,16 @@ def test_clearance_constraints_linearise_the_pairs_within_the_screen(ctx):
     assert rows.tolist() == [0] and gb.shape == (1, 7 + 4 + 1)
     # b - g.z at the linearisation point is need - c(z0).
     assert gb[0, -1] - gb[0, :-1] @ x[0] == pytest.approx(0.0 - 0.002, abs=1e-9)
-    more, _ = clearance_constraints(near, x, 7, 0.01, 0.005)         # asking 1 cm: the same pair, b shifted
+    more, more_gb = clearance_constraints(near, x, 7, 0.01, 0.005)   # asking 1 cm: the same pair, b shifted
     assert more.tolist() == [0]
+    np.testing.assert_array_equal(more_gb[0, :-1], gb[0, :-1])
+    assert more_gb[0, -1] - gb[0, -1] == pytest.approx(0.01, abs=1e-12)
+    # The row is the clearance to first order: g.z - b (need 0) against the context's own clearance (its
+    # compiled checker, less the margin) at joints moved by 0.1 mrad.
+    dq = 1e-4 * np.random.default_rng(0).uniform(-1, 1, 7)
+    moved = np.r_[ctx.e0, ctx.q0 + dq][None, :]
+    linear = gb[0, :-1] @ np.r_[ctx.q0 + dq, ctx.e0] - gb[0, -1]
+    assert abs(linear - 0.002) > 5e-6                                 # the move changes the clearance
+    assert linear == pytest.approx(near.clearances(moved)["sphere"].min() - near.scenario.margin, abs=1e-8)
     none, empty = clearance_constraints(near, x, 7, -1.0, 0.0)
     assert none.shape == (0,) and empty.shape == (0, 12)

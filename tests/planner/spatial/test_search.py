@@ -152,3 +152,32 @@ def test_tree_storage_grows_by_doubling_and_keeps_its_contents():
     assert len(states) == 1 + 2 * 4
     np.testing.assert_array_equal(states[-1], np.full(5, 101.0))
     assert math.isclose(states[4, 0], 100.0)
+
+
+def test_the_registrys_spatial_search_runs_the_variant_of_the_entrys_name(ctx, roots):
+    """birrt-pvm is the paper's loop (no biased seed, no extra connection step); birrt-bias draws seeds from
+    the other tree, birrt-connect keeps extending a connection: each is the loop run with its variant."""
+    from planner import registry
+    from planner.search.variants import VARIANTS
+    from planner.spatial.search import run_spatial_birrt
+
+    space = SpatialSpace.for_scenario(ctx.scenario)
+    stats = {}
+    for name in ("birrt-pvm", "birrt-bias", "birrt-connect"):
+        found = run_spatial_birrt(ctx, space, roots, np.random.default_rng(2), entry=registry.get(name),
+                                  iterations=40)
+        stats[name] = found.stats
+        if name != "birrt-pvm":
+            alone = _grow(ctx, roots, 40, seed=2, variant=VARIANTS[name])
+            assert alone.stats == found.stats and alone.pair == found.pair
+    assert stats["birrt-pvm"]["biased_samples"] == stats["birrt-pvm"]["connect_more"] == 0
+    assert stats["birrt-bias"]["biased_samples"] > 0 and stats["birrt-bias"]["connect_more"] == 0
+    assert stats["birrt-connect"]["connect_more"] > 0 and stats["birrt-connect"]["biased_samples"] == 0
+    assert stats["birrt-pvm"] == _grow(ctx, roots, 40, seed=2).stats
+
+
+def test_the_shooting_connection_is_refused():
+    from planner.search.variants import VARIANTS
+
+    with pytest.raises(ValueError, match="the spatial search has no shooting connection"):
+        grow_spatial_birrt(None, None, None, None, iterations=1, variant=VARIANTS["birrt-shoot"])

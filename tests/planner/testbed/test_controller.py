@@ -39,6 +39,17 @@ def test_the_rate_estimate_is_a_first_order_low_pass_of_the_encoder_differences(
         np.testing.assert_allclose(u, [-expected, expected], rtol=1e-12)
 
 
+def test_the_derivative_term_is_the_reference_rate_less_the_estimate():
+    """At rest the estimate stays 0: u = Kd q̇_ref; moving at v, after one tick u = Kd (q̇_ref − α v)."""
+    pid = _pid(kd=2.0)
+    np.testing.assert_allclose(pid.torque(np.zeros(2), np.zeros(2), np.array([0.2, -0.1]), np.zeros(2)),
+                               [0.4, -0.2], rtol=1e-12)
+    pid = _pid(kd=2.0)
+    alpha = 1 - math.exp(-2 * math.pi * 20.0 * 0.01)
+    u = pid.torque(np.array([0.003, 0.0]), np.zeros(2), np.array([0.5, 0.5]), np.zeros(2))     # v = (0.3, 0)
+    np.testing.assert_allclose(u, [2 * (0.5 - alpha * 0.3), 2 * 0.5], rtol=1e-12)
+
+
 def test_the_pid_sum_uses_the_integral_of_the_earlier_ticks():
     pid = _pid(kp=2.0, ki=3.0)
     q = np.zeros(2)
@@ -69,6 +80,23 @@ def test_anti_windup_holds_a_saturated_joints_integral_only_while_its_error_push
     pid.torque(np.zeros(2), np.array([0.005, 0.001]), np.zeros(2), np.array([-5.0, 0.0]))
     np.testing.assert_allclose(pid.integral, [0.005 * 0.01, 0.002 * 0.01], rtol=1e-12)
     assert pid.saturated_ticks == 2
+
+
+def test_with_inertia_decoupling_one_saturated_joint_holds_every_integral_pushing_its_own_command():
+    """Decoupled, a saturated torque changes every joint's acceleration: while any torque saturates, each
+    joint's integral is held where its error has the sign of its own command (not of its torque)."""
+    pid = _pid(kp=100.0, ki=1.0, u_max=(1.0, 1.0), inertia=lambda q: np.eye(2))
+    # Joint 1 saturates (command 50); joint 2 (command 0.1, inside its limit) is held as well.
+    pid.torque(np.zeros(2), np.array([0.5, 0.001]), np.zeros(2), np.zeros(2))
+    np.testing.assert_array_equal(pid.integral, [0.0, 0.0])
+    # Joint 2's command turned against its error by the rate term (0.1 − 1.0 < 0): it integrates.
+    pid = _pid(kp=100.0, ki=1.0, kd=1.0, u_max=(1.0, 1.0), inertia=lambda q: np.eye(2))
+    pid.torque(np.zeros(2), np.array([0.5, 0.001]), np.array([0.0, -1.0]), np.zeros(2))
+    np.testing.assert_allclose(pid.integral, [0.0, 0.001 * 0.01], rtol=1e-12)
+    # Nothing saturated: every joint integrates whatever its sign.
+    pid = _pid(kp=1.0, ki=1.0, u_max=(1.0, 1.0), inertia=lambda q: np.eye(2))
+    pid.torque(np.zeros(2), np.array([0.5, -0.2]), np.zeros(2), np.zeros(2))
+    np.testing.assert_allclose(pid.integral, [0.005, -0.002], rtol=1e-12)
 
 
 def test_with_inertia_decoupling_the_torque_is_the_inertia_times_the_pid_output():

@@ -91,3 +91,21 @@ def test_doubled_masses_and_inertias_are_the_nominal_plant_under_half_the_torque
     robot = perturbed_robot(model.robot, _factors(model, 2.0))
     assert robot.satellite.mass == pytest.approx(2 * model.robot.satellite.mass)
     assert [link.joint for link in robot.links] == [link.joint for link in model.robot.links]
+
+
+def test_each_body_is_scaled_by_its_own_factors(model):
+    """Body 0 is the satellite (and the arm base bolted to it), bodies 1..n the links: masses by the mass
+    factor, inertia matrices by the inertia factor, centres of mass and joints untouched."""
+    n = model.n
+    fm = tuple(1.0 + 0.01 * (k + 1) for k in range(n + 1))
+    fi = tuple(1.0 - 0.02 * (k + 1) for k in range(n + 1))
+    robot = perturbed_robot(model.robot, Disturbance(drift=(0.0, 0.0), mass_factors=fm, inertia_factors=fi))
+    sat, nominal = robot.satellite, model.robot.satellite
+    assert sat.mass == pytest.approx(fm[0] * nominal.mass, rel=1e-15)
+    np.testing.assert_allclose(sat.inertia, fi[0] * np.array(nominal.inertia), rtol=1e-15)
+    assert sat.base.mass == pytest.approx(fm[0] * nominal.base.mass, rel=1e-15)
+    np.testing.assert_allclose(sat.base.inertia, fi[0] * np.array(nominal.base.inertia), rtol=1e-15)
+    for k, (link, before) in enumerate(zip(robot.links, model.robot.links), start=1):
+        assert link.body.mass == pytest.approx(fm[k] * before.body.mass, rel=1e-15), k
+        np.testing.assert_allclose(link.body.inertia, fi[k] * np.array(before.body.inertia), rtol=1e-15)
+        assert link.body.com == before.body.com and link.joint == before.joint
