@@ -99,17 +99,25 @@ def copy_model(name: str, root: Path) -> None:
     shutil.copytree(REPO / "generated" / name, root / name, ignore=shutil.ignore_patterns("build", ".lock"))
 
 
+def portable_build(native, stem: str, generated: str, tmp_path, monkeypatch):
+    """The repository robot params/robots/<stem>.toml loaded from a portable build of its committed
+    sources (generated/<generated>) in ``tmp_path``; skips the test unless ``native``, the same robot
+    loaded from the repository, was built with the native flags."""
+    from planner.model import load_model
+
+    if not set(NATIVE_FLAGS) <= built_with(native):
+        pytest.skip("the repository's library was not built with native flags")
+    copy_model(generated, tmp_path)
+    monkeypatch.setenv(PORTABLE_ENV, "1")
+    return load_model(REPO / "params" / "robots" / f"{stem}.toml", tmp_path, log=lambda m: None)
+
+
 @pytest.mark.slow
 def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_path, monkeypatch):
-    from planner.model import load_model
     from planner.pipeline import plan
 
     native = repository_models["cbk_pan_planar_3dof"]
-    if not set(NATIVE_FLAGS) <= built_with(native):
-        pytest.skip("the repository's library was not built with native flags")
-    copy_model("cbk-pan-planar-3dof", tmp_path)
-    monkeypatch.setenv(PORTABLE_ENV, "1")
-    portable = load_model(REPO / "params" / "robots" / "cbk_pan_planar_3dof.toml", tmp_path, log=lambda m: None)
+    portable = portable_build(native, "cbk_pan_planar_3dof", "cbk-pan-planar-3dof", tmp_path, monkeypatch)
     assert not set(NATIVE_FLAGS) & built_with(portable)
     runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
                  smooth=False, refine=False, verify=False) for m in (native, portable)]
@@ -123,14 +131,8 @@ def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_pat
 
 @pytest.mark.slow
 def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
-    from planner.model import load_model
-
     native = repository_models["ur5_servicer_6dof"]
-    if not set(NATIVE_FLAGS) <= built_with(native):
-        pytest.skip("the repository's library was not built with native flags")
-    copy_model("ur5-servicer-6dof", tmp_path)
-    monkeypatch.setenv(PORTABLE_ENV, "1")
-    portable = load_model(REPO / "params" / "robots" / "ur5_servicer_6dof.toml", tmp_path, log=lambda m: None)
+    portable = portable_build(native, "ur5_servicer_6dof", "ur5-servicer-6dof", tmp_path, monkeypatch)
     rng = np.random.default_rng(5)
     count, n = 200, native.n
     quat = rng.normal(size=(count, 4))

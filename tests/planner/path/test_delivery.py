@@ -4,17 +4,14 @@ trajectory is timed from that candidate over the scenario's duration; max_torque
 worked out by hand.  A stand-in context (Scenario A's model, a validator that refuses chosen end points)."""
 from __future__ import annotations
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from timed_moves import planar_start
 
-from planner.model import load_model
 from planner.path.delivery import Candidate, deliver, max_torque_fraction
-from planner.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[3]
 DURATION, RATE = 4.0, 25.0
 
 
@@ -31,10 +28,7 @@ class Validator:
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    com = model.system_com(sc.start.sat_angle, q0)
+    sc, model, q0, com = planar_start()
     s = np.linspace(0.0, 1.0, 12)[:, None]
     candidates = [Candidate(q0 + s * np.array(step), label) for step, label in
                   (([0.2, -0.1, 0.1], "refined"), ([0.1, 0.1, -0.1], "smoothed"), ([-0.1, 0.2, 0.0], "resampled"))]

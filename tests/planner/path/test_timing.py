@@ -1,22 +1,14 @@
 """planner.path.timing: knot times that keep the torque limits (torque_limited_knots)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from timed_moves import planar_start
 
-from planner.model import load_model
 from planner.path.timing import time_parametrise, torque_limited_knots
-from planner.scenario import load_scenario
-
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_torque_limited_knots_bring_a_corner_within_the_limits():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    com = model.system_com(sc.start.sat_angle, q0)
+    sc, model, q0, com = planar_start()
     # A sharp corner in joint space, traversed in 30 s with uniform knots: a torque spike.
     s = np.linspace(0.0, 1.0, 101)[:, None]
     leg1, leg2 = q0 + s[:51] * np.array([0.8, 0.0, 0.0]), q0 + [0.8, 0.0, 0.0] + s[1:51] * np.array([0.0, -0.8, 0.0])
@@ -34,10 +26,7 @@ def test_torque_limited_knots_bring_a_corner_within_the_limits():
 
 
 def test_knots_stay_uniform_when_the_limits_are_kept():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    com = model.system_com(sc.start.sat_angle, q0)
+    sc, model, q0, com = planar_start()
     points = q0 + np.linspace(0.0, 1.0, 50)[:, None] * np.array([0.2, -0.1, 0.1])
     knots, _, history = torque_limited_knots(model, com, 0.0, points, sc.duration, 100.0)
     assert len(history) == 1 and history[0] <= 0.95

@@ -2,27 +2,19 @@
 (modelgen/kernels/verify.c) against SciPy's (planner.path.verify_reference), on timed joint paths."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from timed_moves import initial_full_state, planar_start
 
-from planner.model import load_model
 from planner.path.timing import time_parametrise
 from planner.path.verify import judge, simulate_full
 from planner.path.verify_kernel import has_verify_kernel, integrate_full, joint_motion_coefficients
 from planner.path.verify_reference import integrate_full_scipy, joint_motion
-from planner.scenario import load_scenario
-
-ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    return sc, model, q0, model.system_com(sc.start.sat_angle, q0)
+    return planar_start()
 
 
 def _timed(setup, points, duration=10.0):
@@ -34,10 +26,6 @@ def _wiggle(q0, count=60):
     """A curved joint path of `count` points (count - 1 spline pieces) from the start."""
     s = np.linspace(0.0, 1.0, count)[:, None]
     return q0 + s * np.array([0.6, -0.5, 0.4]) + 0.15 * np.sin(3 * np.pi * s) * np.array([1.0, 0.5, -1.0])
-
-
-def _y0(traj, n):
-    return np.concatenate([traj.sat_position[0], [traj.sat_angle[0]], traj.q[0], np.zeros(n + 3)])
 
 
 def test_the_kernel_is_there_and_evaluates_the_reference_motion_as_scipy_does(setup):
@@ -55,7 +43,7 @@ def test_without_knot_stops_the_steps_are_scipys(setup):
     same states to rounding."""
     sc, model, q0, _ = setup
     traj = _timed(setup, np.vstack([q0, q0 + [0.5, -0.4, 0.3]]))
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     ours = integrate_full(model, traj.spline, y0, traj.t, knot_stops=False)
     scipy = integrate_full_scipy(model, traj.spline, y0, traj.t, knot_stops=False)
     assert ours.success and scipy.success
@@ -67,7 +55,7 @@ def test_without_knot_stops_the_steps_are_scipys(setup):
 def test_knot_stops_agree_with_scipy_piece_by_piece_and_beat_scipy_across_the_knots(setup):
     sc, model, q0, _ = setup
     traj = _timed(setup, _wiggle(q0))
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     ours = integrate_full(model, traj.spline, y0, traj.t)
     pieces = integrate_full_scipy(model, traj.spline, y0, traj.t)
     across = integrate_full_scipy(model, traj.spline, y0, traj.t, knot_stops=False)

@@ -6,36 +6,26 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.interpolate import PPoly
+from timed_moves import initial_full_state, planar_start
 
-from planner.model import load_model
 from planner.path import verify_kernel
 from planner.path.timing import time_parametrise
 from planner.path.verify_kernel import FullMotion, has_verify_kernel, integrate_full, joint_motion_coefficients
-from planner.scenario import load_scenario
-
-ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    return model, q0, model.system_com(sc.start.sat_angle, q0)
+    _, model, q0, com = planar_start()
+    return model, q0, com
 
 
 def _timed(setup, points, duration=3.0, rate=20.0):
     model, q0, com = setup
     return time_parametrise(model, com, 0.0, np.asarray(points), duration, rate)
-
-
-def _y0(traj, n):
-    return np.concatenate([traj.sat_position[0], [traj.sat_angle[0]], traj.q[0], np.zeros(n + 3)])
 
 
 def test_only_a_library_with_the_integrator_has_the_kernel(setup):
@@ -62,7 +52,7 @@ def test_the_coefficients_evaluate_to_the_splines_derivatives(setup):
 def test_bad_arguments_are_refused(setup):
     model, q0, _ = setup
     traj = _timed(setup, [q0, q0 + 0.1])
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     for bad_y0, t_eval in ((y0[:-1], traj.t), (y0, traj.t[::-1]), (y0, np.zeros(0)), (y0, traj.t[None, :])):
         with pytest.raises(ValueError, match="y0 of 2\\(3\\+n\\) numbers and increasing t_eval"):
             integrate_full(model, traj.spline, bad_y0, t_eval)
@@ -71,7 +61,7 @@ def test_bad_arguments_are_refused(setup):
 def test_a_trajectory_at_rest_stays_at_rest(setup):
     model, q0, _ = setup
     traj = _timed(setup, [q0, q0, q0])
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     motion = integrate_full(model, traj.spline, y0, traj.t)
     assert motion.success and motion.message == "" and motion.Q.shape == motion.dQ.shape == (len(traj.t), model.n + 3)
     # No torque, no field: nothing moves.
@@ -82,7 +72,7 @@ def test_a_trajectory_at_rest_stays_at_rest(setup):
 def test_momentum_and_the_system_com_are_conserved_along_a_motion(setup):
     model, q0, com = setup
     traj = _timed(setup, [q0, q0 + [0.5, -0.4, 0.3], q0 + [0.2, 0.1, 0.4]])
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     t_eval = traj.t[::6]
     motion = integrate_full(model, traj.spline, y0, t_eval)
     assert motion.success and len(motion.Q) == len(t_eval) and motion.steps > 0 and motion.nfev > motion.steps
@@ -101,6 +91,6 @@ def test_the_step_limit_ends_the_integration_with_a_message(setup, monkeypatch):
     model, q0, _ = setup
     traj = _timed(setup, [q0, q0 + [0.5, -0.4, 0.3]])
     monkeypatch.setattr(verify_kernel, "MAX_STEPS", 3)
-    motion = integrate_full(model, traj.spline, _y0(traj, model.n), traj.t)
+    motion = integrate_full(model, traj.spline, initial_full_state(traj, model.n), traj.t)
     assert motion == FullMotion(False, motion.message, nfev=motion.nfev, steps=3, rejected=motion.rejected)
     assert motion.message.startswith("more than") and motion.message.endswith("steps") and motion.nfev > 0

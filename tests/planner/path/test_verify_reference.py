@@ -5,35 +5,24 @@ full equations of Scenario A's robot (at rest nothing moves; a motion conserves 
 is reported, not raised)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from timed_moves import initial_full_state, planar_start
 
-from planner.model import load_model
 from planner.path import verify_reference
 from planner.path.timing import time_parametrise
 from planner.path.verify_reference import integrate_full_scipy, integrate_pieces, joint_motion
-from planner.scenario import load_scenario
-
-ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
-    model = load_model(sc.robot.path)
-    q0 = np.array(sc.start.joints)
-    return model, q0, model.system_com(sc.start.sat_angle, q0)
+    _, model, q0, com = planar_start()
+    return model, q0, com
 
 
 def _timed(setup, points, duration=2.0, rate=20.0):
     model, _, com = setup
     return time_parametrise(model, com, 0.0, np.asarray(points), duration, rate)
-
-
-def _y0(traj, n):
-    return np.concatenate([traj.sat_position[0], [traj.sat_angle[0]], traj.q[0], np.zeros(n + 3)])
 
 
 def test_joint_motion_is_the_spline_and_its_two_derivatives(setup):
@@ -75,7 +64,7 @@ def test_integrate_pieces_reports_a_blow_up():
 def test_at_rest_the_full_equations_stay_at_rest(setup):
     model, q0, _ = setup
     traj = _timed(setup, [q0, q0])
-    y0 = _y0(traj, model.n)
+    y0 = initial_full_state(traj, model.n)
     motion = integrate_full_scipy(model, traj.spline, y0, traj.t)
     assert motion.success and motion.Q.shape == (len(traj.t), model.n + 3)
     np.testing.assert_allclose(motion.Q, np.broadcast_to(y0[:model.n + 3], motion.Q.shape), atol=1e-14)
@@ -85,7 +74,7 @@ def test_at_rest_the_full_equations_stay_at_rest(setup):
 def test_a_motion_conserves_momentum_and_follows_the_plan(setup):
     model, q0, com = setup
     traj = _timed(setup, [q0, q0 + [0.4, -0.3, 0.3]])            # one spline piece: one solve_ivp
-    motion = integrate_full_scipy(model, traj.spline, _y0(traj, model.n), traj.t)
+    motion = integrate_full_scipy(model, traj.spline, initial_full_state(traj, model.n), traj.t)
     assert motion.success and motion.nfev > 0
     scale = np.abs(traj.dq).max() * sum(link.mass * link.length ** 2 for link in model.robot.links)
     assert np.abs(model.fn["full_momentum"].batch(motion.Q, motion.dQ)).max() < 1e-7 * scale
@@ -104,7 +93,7 @@ def test_a_failed_integration_is_reported(setup, monkeypatch):
         return False, "the step size became too small", None, 17
 
     monkeypatch.setattr(verify_reference, "integrate_pieces", failing)
-    motion = integrate_full_scipy(model, traj.spline, _y0(traj, model.n), traj.t, rtol=1e-9, atol=1e-8,
+    motion = integrate_full_scipy(model, traj.spline, initial_full_state(traj, model.n), traj.t, rtol=1e-9, atol=1e-8,
                                   knot_stops=False)
     assert not motion.success and motion.message == "the step size became too small" and motion.nfev == 17
     assert motion.Q is None and calls == [([], 1e-9, 1e-8)]          # no knot stops: no knots passed

@@ -10,9 +10,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from images import png_size
 from matplotlib.colors import to_rgba
-from matplotlib.figure import Figure
-from PIL import Image
 
 from planner import registry
 from planner.plots import campaign
@@ -26,31 +25,12 @@ def _run(planner, iterations, pos, ang, success, *, seconds=1.0, scenario="scena
                            scenario=scenario, seed=seed, run=SimpleNamespace(grid=grid) if grid else None)
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure saved during a test, kept for inspection."""
-    made, save = [], Figure.savefig
-
-    def spy(self, *args, **kwargs):
-        made.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", spy)
-    return made
-
-
-def _png_size(path):
-    with Image.open(path) as img:
-        assert img.format == "PNG"
-        return img.size
-
-
 def test_the_scatter_has_every_run_at_its_raw_errors_one_series_per_planner(figures, tmp_path):
     runs = [_run("rrt-pvm", 1000, 0.2, 0.3, False), _run("birrt-pvm", 1000, 0.01, 0.02, True),
             _run("birrt-pvm", 3000, 0.0, 0.001, True), _run("birrt-pvm", 3000, 0.07, 0.5, False),
             _run("rrt-pvm", 3000, 0.1, 0.2, False), _run("my-planner", 1000, 0.3, 0.3, True)]
     out = campaign.plot_error_scatter(runs, tmp_path / "s.png")
-    assert out == tmp_path / "s.png" and _png_size(out) == (704, 528)          # 6.4 x 4.8 in at 110 dpi
+    assert out == tmp_path / "s.png" and png_size(out) == (704, 528)          # 6.4 x 4.8 in at 110 dpi
     (ax,) = figures[0].axes
     series = ax.collections
     # In the registry's order, a planner it does not know last.
@@ -77,7 +57,7 @@ def test_against_iterations_the_means_bars_and_proper_shares_per_planner(figures
                                                                          seconds=4.0),
             _run("birrt-torque", 1000, 0.2, 0.2, False, seconds=9.0)]
     out = campaign.plot_against_iterations(runs, tmp_path / "i.png", "title")
-    assert _png_size(out) == (1100, 770)
+    assert png_size(out) == (1100, 770)
     axes = figures[0].axes
     position, angle, seconds, proper = axes
     first = position.containers[0]                          # BiRRT PVM: its mean line and min-max bars

@@ -14,45 +14,24 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 from PIL import Image
+from timed_moves import SPATIAL_HANDLE, spatial_move
 
-from planner.model import load_model
 from planner.plots import spatial as plots
 from planner.report import PlanStatus
-from planner.scenario_spatial import SphereObstacle, load_spatial_scenario
+from planner.scenario_spatial import SphereObstacle
 from planner.spatial.context import SpatialTipErrors
 from planner.spatial.quaternion import quat_mul
-from planner.spatial.timing import time_parametrise_spatial
-
-HANDLE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_handle.toml"
 
 
 @pytest.fixture(scope="module")
 def result():
-    scenario = load_spatial_scenario(HANDLE)
+    scenario, model, com, traj = spatial_move(SPATIAL_HANDLE, 0.3, 4, 2.0, 5.0)                  # 11 samples
     scenario = dataclasses.replace(scenario, obstacles=scenario.obstacles + (SphereObstacle((0.5, -0.5, 0.8), 0.1),))
-    model = load_model(scenario.robot.path)
-    e0, q0 = np.asarray(scenario.start.sat_quat, float), np.asarray(scenario.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
-    traj = time_parametrise_spatial(model, com, e0, np.linspace(q0, q0 + 0.3, 4), 2.0, 5.0)      # 11 samples
     report = SimpleNamespace(scenario=scenario.name, planner="birrt-pvm", seed=2, status=PlanStatus.PROPER,
                              final=SpatialTipErrors(0.001, math.radians(0.5), math.radians(1.25)))
     return SimpleNamespace(scenario=scenario, model=model, context=SimpleNamespace(com=com), trajectory=traj,
                            report=report)
-
-
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure saved during a test, kept for inspection."""
-    made, save = [], Figure.savefig
-
-    def spy(self, *args, **kwargs):
-        made.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", spy)
-    return made
 
 
 def _lines3d(ax):

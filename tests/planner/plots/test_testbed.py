@@ -6,32 +6,21 @@ degrees, one per run, with a run colour bar; the PNGs' sizes; the files written.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
-from PIL import Image
+from images import png_size
+from timed_moves import planar_move
 
 from planner.io.trajectory_csv import PlannedTrajectory
-from planner.model import load_model
-from planner.path.timing import time_parametrise
 from planner.plots import testbed
 from planner.plots.scene import rectangle
-from planner.scenario import load_scenario
-
-SCENARIO_A = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "scenario_a.toml"
 
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = load_scenario(SCENARIO_A)
-    model = load_model(scenario.robot.path)
-    start = np.asarray(scenario.start.joints)
-    com = model.system_com(scenario.start.sat_angle, start)
-    traj = time_parametrise(model, com, scenario.start.sat_angle, np.linspace(start, start + [0.3, 0.3, -0.3], 6),
-                            10.0, 10.0)
+    scenario, model, com, traj = planar_move([0.3, 0.3, -0.3], 6, 10.0, 10.0)
     return SimpleNamespace(scenario=scenario, model=model), PlannedTrajectory.from_trajectory(traj), com
 
 
@@ -51,30 +40,11 @@ def _runs(planned, count):
     return runs
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure saved during a test, kept for inspection."""
-    made, save = [], Figure.savefig
-
-    def spy(self, *args, **kwargs):
-        made.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", spy)
-    return made
-
-
-def _png_size(path):
-    with Image.open(path) as img:
-        assert img.format == "PNG"
-        return img.size
-
-
 def test_tip_paths_show_the_plan_every_run_the_arm_and_the_zoom(setup, figures, tmp_path):
     context, planned, com = setup
     runs = _runs(planned, 3)
     out = testbed.plot_tip_paths(context, planned, runs, tmp_path / "paths.png")
-    assert _png_size(out)[0] == 12 * 130
+    assert png_size(out)[0] == 12 * 130
     scene, zoom = figures[0].axes
     data = [line.get_xydata() for line in scene.lines]
     assert any(d.shape == planned.tip[:, :2].shape and np.allclose(d, planned.tip[:, :2]) for d in data)
@@ -106,7 +76,7 @@ def test_tip_errors_are_the_offsets_from_the_plan_one_line_per_run(setup, figure
     context, planned, _ = setup
     runs = _runs(planned, 3)
     out = testbed.plot_tip_errors(context, planned, runs, tmp_path / "errors.png", title="three runs")
-    assert _png_size(out) == (990, 935)
+    assert png_size(out) == (990, 935)
     position, angle, satellite = figures[0].axes[:3]
     for i, r in enumerate(runs, start=1):
         expected = np.column_stack([r.t, np.full(len(r.t), 5.0 * i)])             # hypot(3i, 4i) = 5i mm

@@ -9,7 +9,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 from PIL import Image
 
 from planner.plots import testbed_spatial
@@ -46,19 +45,6 @@ def _runs(planned, count):
         runs.append(SimpleNamespace(index=i, t=t, tip=tip, planned_tip=planned_tip, states=states,
                                     reference_q=np.zeros((len(t), N))))
     return runs
-
-
-@pytest.fixture
-def figures(monkeypatch):
-    """Every figure saved during a test, kept for inspection."""
-    made, save = [], Figure.savefig
-
-    def spy(self, *args, **kwargs):
-        made.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", spy)
-    return made
 
 
 def test_each_panel_has_a_line_per_run_at_its_deviation(planned, figures, tmp_path):

@@ -6,25 +6,15 @@ attitude stored as −ε is still the same attitude."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.model import load_model
-from planner.scenario_spatial import SpatialGoal, load_spatial_scenario
+from planner.scenario_spatial import SpatialGoal
 from planner.spatial.connect import CONNECTION_CANDIDATES, choose_connection, connected_path
-from planner.spatial.context import SpatialContext
 from planner.spatial.search import SpatialSearchResult, SpatialTree
 
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
 SUBSTEPS = 4
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    sc = load_spatial_scenario(HINGE)
-    return SpatialContext.build(sc, load_model(sc.robot.path))
 
 
 def _node(ctx, q, sign=1.0):

@@ -14,8 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from planner.context import SEARCH_EXTRA_MARGIN, SMOOTHING_EXTRA_MARGIN, InvalidStartError
-from planner.model import load_model
-from planner.scenario_spatial import SpatialGoal, SpatialStart, SphereObstacle, load_spatial_scenario
+from planner.scenario_spatial import SpatialGoal, SpatialStart, SphereObstacle
 from planner.spatial.context import SpatialContext, SpatialTipErrors, start_allowed_collisions
 from planner.spatial.quaternion import quat_angle, quat_mul, quat_rate
 from planner.validity.spatial import SpatialChecker
@@ -28,12 +27,6 @@ MOVE = np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])        # every joint, a
 def _rot(axis, angle) -> np.ndarray:
     axis = np.asarray(axis, float) / np.linalg.norm(axis)
     return np.r_[math.cos(angle / 2), math.sin(angle / 2) * axis]
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    sc = load_spatial_scenario(HINGE)
-    return SpatialContext.build(sc, load_model(sc.robot.path))
 
 
 def _beyond_the_tip(ctx, distance: float, radius: float):

@@ -8,27 +8,18 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.model import load_model
 from planner.path.smooth import cosine_resample
-from planner.scenario_spatial import SpatialGoal, SphereObstacle, load_spatial_scenario
+from planner.scenario_spatial import SpatialGoal, SphereObstacle
 from planner.spatial.context import SpatialContext
 from planner.spatial.refine import TRUST_RADIUS, clearance_constraints, refine_spatial
 
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
 MOVE = np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
 MISS = np.array([0.02, -0.01, 0.015, 0.01, -0.02, 0.01, 0.02])     # the goal's joints minus the path's end
 K = 30
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    sc = load_spatial_scenario(HINGE)
-    return SpatialContext.build(sc, load_model(sc.robot.path))
 
 
 def _aimed(ctx, **changes):

@@ -6,27 +6,16 @@ the progress reports — and the trees' storage."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
-from planner.spatial.context import SpatialContext
 from planner.spatial.search import SpatialTree, grow_spatial_birrt
 from planner.spatial.space import SpatialSpace
 
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
 MOVES = np.array([[0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3],
                   [0.4, 0.1, 0.2, 0.3, -0.2, 0.1, -0.3],
                   [-0.3, 0.25, 0.1, 0.2, 0.2, 0.3, 0.5]])
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    sc = load_spatial_scenario(HINGE)
-    return SpatialContext.build(sc, load_model(sc.robot.path))
 
 
 @pytest.fixture(scope="module")

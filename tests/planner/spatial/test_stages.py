@@ -4,26 +4,14 @@ root's attitude is the one the straight joint path from the start reaches), the 
 full re-integration, and the refinement's linearised clearances against the clearances themselves."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
 from planner.search.pep_spatial import find_spatial_peps
-from planner.spatial.context import SpatialContext
 from planner.spatial.quaternion import quat_angle, quat_mul
 from planner.spatial.refine import clearance_constraints
 
 pytestmark = pytest.mark.slow
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
-
-
-@pytest.fixture(scope="module")
-def ctx():
-    sc = load_spatial_scenario(HINGE)
-    return SpatialContext.build(sc, load_model(sc.robot.path))
 
 
 @pytest.fixture(scope="module")

@@ -6,26 +6,19 @@ knots (uniform where the limits allow, the best round kept where they do not).""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from timed_moves import SPATIAL_HINGE, spatial_start
 
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
 from planner.spatial.quaternion import quat_angle, quat_rate
 from planner.spatial.timing import time_parametrise_spatial, torque_limited_spatial
-
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
 
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_spatial_scenario(HINGE)
-    model = load_model(sc.robot.path)
-    e0, q0 = np.asarray(sc.start.sat_quat, float), np.asarray(sc.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
+    _, model, e0, q0, com = spatial_start(SPATIAL_HINGE)
     q1 = q0 + np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
     mid = 0.5 * (q0 + q1) + np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
     points = np.vstack([np.linspace(q0, mid, 4), np.linspace(mid, q1, 4)[1:]])

@@ -5,28 +5,18 @@ against the tolerances of docs/design.md 11.5."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from timed_moves import SPATIAL_HINGE, spatial_move
 
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
 from planner.spatial.quaternion import quat_angle, quat_mul
-from planner.spatial.timing import time_parametrise_spatial
 from planner.spatial.verify import SPATIAL_TOLERANCES, judge_spatial, simulate_full_spatial
-
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
 
 
 @pytest.fixture(scope="module")
 def setup():
-    sc = load_spatial_scenario(HINGE)
-    model = load_model(sc.robot.path)
-    e0, q0 = np.asarray(sc.start.sat_quat, float), np.asarray(sc.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
-    q1 = q0 + np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
-    traj = time_parametrise_spatial(model, com, e0, np.linspace(q0, q1, 4), 4.0, 25.0)
+    _, model, com, traj = spatial_move(SPATIAL_HINGE, [0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3], 4, 4.0, 25.0)
     return model, com, traj
 
 

@@ -8,17 +8,14 @@ import csv
 import dataclasses
 import json
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from timed_moves import SCENARIO_A, planar_move
 
 from planner.io.results_folder import SIMULATION_RESULT, ResultFolder
 from planner.io.trajectory_csv import PlannedTrajectory, TrajectoryFileError
-from planner.model import load_model
-from planner.path.timing import time_parametrise
-from planner.scenario import load_scenario
 from planner.testbed.options import SimulationOptions
 from planner.testbed.report import (
     RUN_COLUMNS,
@@ -34,17 +31,10 @@ from planner.testbed.report import (
     write_simulation,
 )
 
-SCENARIO_A = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "scenario_a.toml"
-
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = load_scenario(SCENARIO_A)
-    model = load_model(scenario.robot.path)
-    start = np.asarray(scenario.start.joints)
-    com = model.system_com(scenario.start.sat_angle, start)
-    points = np.linspace(start, start + np.array([0.3, 0.3, -0.3]), 8)
-    traj = time_parametrise(model, com, scenario.start.sat_angle, points, 10.0, 20.0)
+    scenario, model, _, traj = planar_move([0.3, 0.3, -0.3], 8, 10.0, 20.0)
     return scenario, model, PlannedTrajectory.from_trajectory(traj)
 
 

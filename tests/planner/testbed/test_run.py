@@ -19,13 +19,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from timed_moves import planar_move
 
 from planner.cli import main
 from planner.io.trajectory_csv import PlannedTrajectory, write_csv
 from planner.io.trajectory_csv import read_csv as read_trajectory_csv
-from planner.model import load_model
-from planner.path.timing import time_parametrise
-from planner.scenario import load_scenario
 from planner.testbed.options import ENCODER_16BIT, SimulationOptions, draw_disturbance, run_generator
 from planner.testbed.plant import plant_dynamics, tick_integrator
 from planner.testbed.run import simulate_run
@@ -38,13 +36,8 @@ DURATION = 10.0
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = load_scenario(SCENARIO_A)
-    model = load_model(scenario.robot.path)
-    start = np.asarray(scenario.start.joints)
-    com = model.system_com(scenario.start.sat_angle, start)
-    # A straight joint-space move, timed like a plan (clamped spline, 100 Hz samples).
-    points = np.linspace(start, start + np.array([0.3, 0.3, -0.3]), 8)   # collision-free throughout
-    traj = time_parametrise(model, com, scenario.start.sat_angle, points, DURATION, 100.0)
+    # A straight joint-space move, timed like a plan (clamped spline, 100 Hz samples), collision-free throughout.
+    scenario, model, _, traj = planar_move([0.3, 0.3, -0.3], 8, DURATION, 100.0)
     return scenario, model, traj, PlannedTrajectory.from_trajectory(traj)
 
 

@@ -9,32 +9,19 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from timed_moves import SCENARIO_A, SPATIAL_HANDLE, planar_move, spatial_move
 
 from planner.io.spatial_csv import SpatialPlannedTrajectory
 from planner.io.trajectory_csv import PlannedTrajectory
-from planner.model import load_model
-from planner.path.timing import time_parametrise
-from planner.scenario import load_scenario
-from planner.scenario_spatial import load_spatial_scenario
-from planner.spatial.timing import time_parametrise_spatial
 from planner.testbed.options import SimulationOptions, draw_disturbance, run_generator
 from planner.testbed.run import simulate_run
 from planner.testbed.runs import run_simulations
 from planner.testbed.spatial_run import SpatialRunResult, simulate_spatial_run
 
-REPO = Path(__file__).resolve().parents[3]
-SCENARIO_A = REPO / "params" / "scenarios" / "scenario_a.toml"
-HANDLE = REPO / "params" / "scenarios" / "spatial_handle.toml"
-
 
 @pytest.fixture(scope="module")
 def planar():
-    scenario = load_scenario(SCENARIO_A)
-    model = load_model(scenario.robot.path)
-    start = np.asarray(scenario.start.joints)
-    com = model.system_com(scenario.start.sat_angle, start)
-    traj = time_parametrise(model, com, scenario.start.sat_angle, np.linspace(start, start + [0.1, 0.1, -0.1], 5),
-                            1.5, 100.0)
+    scenario, model, _, traj = planar_move([0.1, 0.1, -0.1], 5, 1.5, 100.0)
     return scenario, model, PlannedTrajectory.from_trajectory(traj)
 
 
@@ -79,11 +66,7 @@ def test_runs_made_here_equal_each_run_made_alone(planar):
 
 
 def test_a_spatial_scenario_runs_the_spatial_test_bed():
-    scenario = load_spatial_scenario(HANDLE)
-    model = load_model(scenario.robot.path)
-    e0, q0 = np.asarray(scenario.start.sat_quat, float), np.asarray(scenario.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
-    traj = time_parametrise_spatial(model, com, e0, np.linspace(q0, q0 + 0.05, 4), 0.5, 100.0)
+    scenario, model, _, traj = spatial_move(SPATIAL_HANDLE, 0.05, 4, 0.5, 100.0)
     ideal = SimulationOptions(drift=0.0, mass_error_percent=0.0, inertia_error_percent=0.0, encoder_resolution=0.0)
     planned = SpatialPlannedTrajectory.from_trajectory(traj)
     (result,) = run_simulations(scenario, planned, ideal, runs=1, seed=1, workers=1, progress=False)

@@ -13,15 +13,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from timed_moves import spatial_move
 
 from planner.io.results_folder import SIMULATION_RESULT, ResultFolder
 from planner.io.spatial_csv import SpatialPlannedTrajectory
 from planner.io.trajectory_csv import TrajectoryFileError
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
 from planner.spatial.context import SpatialContext
 from planner.spatial.quaternion import quat_angle, quat_mul
-from planner.spatial.timing import time_parametrise_spatial
 from planner.testbed.options import SimulationOptions
 from planner.testbed.spatial_report import (
     SPATIAL_RUN_COLUMNS,
@@ -38,12 +36,8 @@ HANDLE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = load_spatial_scenario(HANDLE)
-    model = load_model(scenario.robot.path)
-    e0, q0 = np.asarray(scenario.start.sat_quat, float), np.asarray(scenario.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
     move = np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
-    traj = time_parametrise_spatial(model, com, e0, np.linspace(q0, q0 + move, 6), 10.0, 10.0)
+    scenario, model, _, traj = spatial_move(HANDLE, move, 6, 10.0, 10.0)
     return scenario, model, traj, SpatialPlannedTrajectory.from_trajectory(traj)
 
 

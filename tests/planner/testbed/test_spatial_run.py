@@ -18,14 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cli_helpers import refused
+from timed_moves import spatial_move
 
 from modelgen.spatial import build_spatial_functions, full_forward_dynamics_function
 from planner.cli import main
 from planner.io.spatial_csv import SpatialPlannedTrajectory, read_spatial_csv, write_spatial_csv
-from planner.model import load_model
-from planner.scenario_spatial import load_spatial_scenario
 from planner.spatial.quaternion import quat_angle
-from planner.spatial.timing import time_parametrise_spatial
 from planner.testbed.options import SimulationOptions, draw_disturbance, run_generator
 from planner.testbed.spatial_plant import perturbed_robot, spatial_plant_dynamics
 from planner.testbed.spatial_run import simulate_spatial_run
@@ -39,12 +37,8 @@ pytestmark = pytest.mark.usefixtures("repository_models")
 
 @pytest.fixture(scope="module")
 def setup():
-    scenario = load_spatial_scenario(HANDLE)
-    model = load_model(scenario.robot.path)
-    e0, q0 = np.asarray(scenario.start.sat_quat, float), np.asarray(scenario.start.joints, float)
-    com = model.fn["system_com"](e0, q0)
     move = np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])      # every joint, about 15 deg
-    traj = time_parametrise_spatial(model, com, e0, np.linspace(q0, q0 + move, 8), DURATION, 100.0)
+    scenario, model, _, traj = spatial_move(HANDLE, move, 8, DURATION, 100.0)
     return scenario, model, traj, SpatialPlannedTrajectory.from_trajectory(traj)
 
 
