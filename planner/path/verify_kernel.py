@@ -16,10 +16,15 @@ __all__ = ["FullMotion", "integrate_full", "has_verify_kernel", "joint_motion_co
 _ll, _dbl, _p = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p
 MAX_STEPS = 10_000_000
 """Steps after which the compiled integration gives up (a trajectory of 30 s takes about 1,000)."""
+MIN_RTOL = 100 * np.finfo(float).eps
+"""The smallest relative tolerance, as SciPy's ``solve_ivp`` raises smaller ones to it: below it the
+steps shrink to rounding noise (rtol 1e-20 ran about 10^8 right-hand sides before)."""
 
-_MESSAGES = {1: "a generated function failed during the integration",
-             2: "Required step size is less than spacing between numbers.",
-             3: f"more than {MAX_STEPS} steps"}
+
+def _message(rc: int) -> str:
+    return {1: "a generated function failed during the integration",
+            2: "Required step size is less than spacing between numbers.",
+            3: f"more than {MAX_STEPS} steps"}.get(rc, f"error {rc}")
 
 
 @dataclass(frozen=True)
@@ -63,7 +68,8 @@ def joint_motion_coefficients(spline: CubicSpline) -> tuple[np.ndarray, np.ndarr
 def integrate_full(model: Model, spline: CubicSpline, y0: np.ndarray, t_eval: np.ndarray,
                    rtol: float = 1e-10, atol: float = 1e-10, knot_stops: bool = True) -> FullMotion:
     """The full equations from the state y0 = (Q, dQ) at t_eval[0] to t_eval[-1], with the joint
-    torques of the reduced inverse dynamics along ``spline``; states at every t_eval."""
+    torques of the reduced inverse dynamics along ``spline``; states at every t_eval (``rtol``
+    at least :data:`MIN_RTOL`)."""
     fn = model.lib[f"{model.robot.c_name}_simulate_full"]
     fn.argtypes = [_ll, _p, _p, _p, _ll, _p, _dbl, _dbl, _ll, ctypes.c_int, _p, _p]
     fn.restype = ctypes.c_int
@@ -75,9 +81,9 @@ def integrate_full(model: Model, spline: CubicSpline, y0: np.ndarray, t_eval: np
         raise ValueError("integrate_full: y0 of 2(3+n) numbers and increasing t_eval expected")
     out = np.empty((len(t_eval), 2 * (n + 3)))
     info = np.zeros(3, dtype=np.int64)
-    rc = fn(len(breaks) - 1, _addr(breaks), _addr(coeffs), _addr(y0), len(t_eval), _addr(t_eval), rtol, atol,
-            MAX_STEPS, int(knot_stops), _addr(out), _addr(info))
+    rc = fn(len(breaks) - 1, _addr(breaks), _addr(coeffs), _addr(y0), len(t_eval), _addr(t_eval),
+            max(float(rtol), MIN_RTOL), atol, MAX_STEPS, int(knot_stops), _addr(out), _addr(info))
     nfev, steps, rejected = (int(v) for v in info)
     if rc:
-        return FullMotion(False, _MESSAGES.get(rc, f"error {rc}"), nfev=nfev, steps=steps, rejected=rejected)
+        return FullMotion(False, _message(rc), nfev=nfev, steps=steps, rejected=rejected)
     return FullMotion(True, "", out[:, :n + 3], out[:, n + 3:], nfev, steps, rejected)

@@ -93,4 +93,15 @@ def test_the_step_limit_ends_the_integration_with_a_message(setup, monkeypatch):
     monkeypatch.setattr(verify_kernel, "MAX_STEPS", 3)
     motion = integrate_full(model, traj.spline, initial_full_state(traj, model.n), traj.t)
     assert motion == FullMotion(False, motion.message, nfev=motion.nfev, steps=3, rejected=motion.rejected)
-    assert motion.message.startswith("more than") and motion.message.endswith("steps") and motion.nfev > 0
+    assert motion.message == "more than 3 steps" and motion.nfev > 0      # the limit in force, not the default
+
+
+def test_a_relative_tolerance_below_100_eps_is_raised_to_it(setup):
+    """As SciPy's solve_ivp does: rtol 1e-20 integrates exactly as rtol = 100 eps (and in as many steps)."""
+    model, q0, _ = setup
+    traj = _timed(setup, [q0, q0 + [0.2, -0.1, 0.1]])
+    y0 = initial_full_state(traj, model.n)
+    tiny = integrate_full(model, traj.spline, y0, traj.t, rtol=1e-20, atol=1e-10)
+    floor = integrate_full(model, traj.spline, y0, traj.t, rtol=100 * np.finfo(float).eps, atol=1e-10)
+    assert tiny.success and tiny.steps == floor.steps and np.array_equal(tiny.Q, floor.Q)
+    assert verify_kernel.MIN_RTOL == 100 * np.finfo(float).eps
