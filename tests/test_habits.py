@@ -4,6 +4,7 @@ functions, numpydoc docstrings on the public API, and no citation of a file outs
 from __future__ import annotations
 
 import ast
+import os
 import re
 from pathlib import Path
 
@@ -163,9 +164,14 @@ def test_public_api_docstrings_follow_numpydoc(name):
 
 
 def tracked_text_files():
-    return [p for p in REPO.rglob("*") if p.is_file() and p.suffix in (".py", ".md", ".toml", ".c", ".h", ".txt")
-            and not any(part in (".venv", ".git", "build", "__pycache__") or part.startswith(".")
-                        for part in p.relative_to(REPO).parts)]
+    """The repository's text files, without walking into hidden folders, build/ or __pycache__
+    (the virtual environment alone holds tens of thousands of files)."""
+    found = []
+    for folder, dirs, files in os.walk(REPO):
+        dirs[:] = [d for d in dirs if not d.startswith(".") and d not in ("build", "__pycache__")]
+        found += [Path(folder) / f for f in files
+                  if not f.startswith(".") and Path(f).suffix in (".py", ".md", ".toml", ".c", ".h", ".txt")]
+    return found
 
 
 def test_nothing_cites_a_file_outside_the_repository():
