@@ -50,12 +50,15 @@ def native_requested() -> bool:
 
 
 @functools.cache
-def _compiler_accepts(options: tuple[str, ...]) -> bool:
+def _compiler_accepts(compiler: str, options: tuple[str, ...]) -> bool:
     with tempfile.TemporaryDirectory() as tmp:
         src = Path(tmp) / "probe.c"
         src.write_text("int probe(void) { return 0; }\n")
-        proc = subprocess.run([COMPILER, *options, "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
-                              capture_output=True)
+        try:
+            proc = subprocess.run([compiler, *options, "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
+                                  capture_output=True)
+        except OSError:             # no such compiler: compile_into says so
+            return False
         return proc.returncode == 0
 
 
@@ -63,7 +66,7 @@ def machine_flags() -> list[str]:
     """The flags the hot units get on this machine: :data:`LIBRARY_FLAGS`, and :data:`NATIVE_FLAGS`
     unless a portable build is asked for, each where the compiler accepts it (a compiler or
     architecture without ``-march=native`` builds without)."""
-    return [f for f in requested_flags() if _compiler_accepts((f,))]
+    return [f for f in requested_flags() if _compiler_accepts(COMPILER, (f,))]
 
 
 def requested_flags() -> list[str]:

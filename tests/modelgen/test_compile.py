@@ -126,3 +126,12 @@ def test_no_compiler_on_path_is_a_build_error_naming_it(units, monkeypatch):
     monkeypatch.setattr(mc, "COMPILER", "no-such-compiler-here")
     with pytest.raises(BuildError, match="no C compiler: 'no-such-compiler-here' is not on PATH"):
         mc.compile_into(PLANAR, units, units / "build" / "libx.so")
+
+
+def test_the_flag_probe_asks_the_compiler_in_use(monkeypatch):
+    """The probe's answers are per compiler: one that is not there accepts nothing (and a later
+    compile says it is missing), whatever the system compiler answered before."""
+    monkeypatch.delenv(mc.PORTABLE_ENV, raising=False)
+    mc.machine_flags()                                  # the system compiler's answers, cached
+    monkeypatch.setattr(mc, "COMPILER", "no-such-compiler-here")
+    assert mc.machine_flags() == []
