@@ -30,6 +30,8 @@ SUMMARY_FLAGS = {"sat_angle_in_range": ("goal_error", "sat_angle_in_range")}
 def summarise(metrics: list[dict], fields: dict = SUMMARY_FIELDS, flags: dict = SUMMARY_FLAGS) -> dict:
     """min / mean / max over the runs of ``fields`` (by default the figures of Tables VIII-IX),
     plus counts of collisions, margin violations, invalid runs and of each of ``flags``."""
+    if not metrics:
+        raise ValueError("summarise: no runs to summarise")
     out = {}
     for name, path in fields.items():
         values = np.array([_field(m, path) for m in metrics])

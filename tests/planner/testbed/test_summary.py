@@ -44,3 +44,8 @@ def test_other_fields_and_flags():
     assert s["x"] == {"min": 2.0, "mean": 3.5, "max": 5.0} and s["ok"] == 1
     assert "goal_tip_position_error_m" not in s and "sat_angle_in_range" not in s
     assert s["runs"] == 2 and s["collisions"] == 0
+
+
+def test_no_runs_is_refused_by_name():
+    with pytest.raises(ValueError, match="summarise: no runs"):
+        summarise([])
