@@ -87,7 +87,9 @@ def _generate(name: str, funcs: list[ca.Function]) -> tuple[str, str]:
 def _model_config(prefix: str, funcs: list[ca.Function], head: str, n: int) -> str:
     """model_config.h: what the hand-written kernels (modelgen/kernels/) need to know of this
     robot's generated code: its function names, their work-array sizes, joints and substeps."""
-    propagate = next(g for g in funcs if g.name() == f"{prefix}_propagate")
+    propagate = next((g for g in funcs if g.name() == f"{prefix}_propagate"), None)
+    if propagate is None:       # the kernels step the search through it: every model has one
+        raise ValueError(f"emit: no function {prefix}_propagate among {[g.name() for g in funcs]}")
     return head + f"""#ifndef SR_MODEL_CONFIG_H
 #define SR_MODEL_CONFIG_H
 #include "{prefix}.h"

@@ -144,3 +144,9 @@ def test_manifest_text_holds_the_key_and_every_function_with_its_doc():
                          "outputs": [["J", 2, 1]]},
         "inverse_dynamics": {"c_name": "p_inverse_dynamics", "doc": "u", "inputs": [["q", 2, 1], ["dq", 2, 1]],
                              "outputs": [["u", 2, 1]]}}
+
+
+def test_functions_without_a_propagation_are_refused_by_name():
+    without = [f for f in tiny_functions() if not f.name().endswith("_propagate")]
+    with pytest.raises(ValueError, match=r"emit: no function p_propagate among \['p_sat_rate_map'"):
+        emit_sources("p", without, COMMENT, joints=2)
