@@ -1,4 +1,5 @@
-"""Generator settings that are part of the cache key (imported without SymPy or CasADi)."""
+"""Generator and build settings (imported without SymPy or CasADi): the generator's are part of the
+cache key; the machine flags (NATIVE_FLAGS, LIBRARY_FLAGS) only of the build stamp."""
 
 GENERATOR_VERSION = "11"
 CFLAGS = ("-fPIC", "-std=c99")       # every translation unit; the optimisation level per unit below
