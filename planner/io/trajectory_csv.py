@@ -16,8 +16,8 @@ import numpy as np
 
 from modelgen.spec import SpecError
 
-__all__ = ["PlannedTrajectory", "TrajectoryFileError", "leading_columns", "columns", "write_csv", "read_columns",
-           "read_rows", "read_csv", "file_line"]
+__all__ = ["PlannedTrajectory", "TrajectoryFileError", "leading_columns", "columns", "write_csv", "read_rows",
+           "read_csv", "file_line"]
 
 
 class TrajectoryFileError(SpecError):
@@ -71,12 +71,6 @@ def write_csv(traj, path: Path) -> None:
 def file_line(planned, row: int) -> int:
     """The line of a trajectory file that holds data row ``row`` (blank lines are skipped on reading)."""
     return planned.lines[row] if planned.lines is not None else row + 2
-
-
-def read_columns(path: Path | str, expected: list[str], n: int, robot_file: str = "the robot") -> np.ndarray:
-    """The ``expected`` leading columns of a trajectory file as a (T, len(expected)) array (see
-    :func:`read_rows`)."""
-    return read_rows(path, expected, n, robot_file)[0]
 
 
 def read_rows(path: Path | str, expected: list[str], n: int,
@@ -138,7 +132,7 @@ def read_rows(path: Path | str, expected: list[str], n: int,
 
 
 def read_csv(path: Path | str, n: int, robot_file: str = "the robot") -> PlannedTrajectory:
-    """The leading columns of an n-joint robot's trajectory file (see :func:`read_columns`)."""
+    """The leading columns of an n-joint robot's trajectory file (see :func:`read_rows`)."""
     a, lines = read_rows(path, leading_columns(n), n, robot_file)
     return PlannedTrajectory(t=a[:, 0], sat_angle=a[:, 1], q=a[:, 2:2 + n], sat_position=a[:, 2 + n:4 + n],
                              tip=a[:, 4 + n:7 + n], lines=lines)

@@ -14,8 +14,8 @@ from planner.io.trajectory_csv import (
     TrajectoryFileError,
     columns,
     leading_columns,
-    read_columns,
     read_csv,
+    read_rows,
     write_csv,
 )
 
@@ -78,10 +78,10 @@ def test_a_reader_takes_padded_headers_blank_lines_and_further_columns(tmp_path)
     assert back.t.tolist() == [0.0, 1.0] and back.q.tolist() == [[2.0, 3.0]] * 2 and back.tip[0].tolist() == [6, 7, 8]
 
 
-def test_read_columns_returns_the_expected_columns_in_their_order(tmp_path):
+def test_read_rows_returns_the_expected_columns_in_their_order(tmp_path):
     path = tmp_path / "t.csv"
     path.write_text("t,a,q1,b\n0,1,2,3\n0.5,4,5,6\n")
-    np.testing.assert_array_equal(read_columns(path, ["t", "a", "q1"], 1), [[0, 1, 2], [0.5, 4, 5]])
+    np.testing.assert_array_equal(read_rows(path, ["t", "a", "q1"], 1)[0], [[0, 1, 2], [0.5, 4, 5]])
 
 
 def test_a_folder_a_missing_file_and_a_binary_file_are_refused(tmp_path):
