@@ -98,12 +98,12 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     if shutil.which(COMPILER) is None:
         raise BuildError(f"no C compiler: '{COMPILER}' is not on PATH (install gcc or clang)")
     levels = dict(OPT_GROUPS)
-    native = machine_flags()
+    hot = machine_flags()           # for the units the search calls in its inner loop
     units = []
     for src in generated_sources(robot, folder):
         group = src.stem[len(robot.c_name):]
-        units.append((src, levels[group], native if group in NATIVE_UNITS else []))
-    units += [(src, KERNEL_OPT, native if "kernels" in NATIVE_UNITS else []) for src in kernel_sources(robot)]
+        units.append((src, levels[group], hot if group in NATIVE_UNITS else []))
+    units += [(src, KERNEL_OPT, hot if "kernels" in NATIVE_UNITS else []) for src in kernel_sources(robot)]
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, (src, _, _) in enumerate(units)]
         jobs = [[COMPILER, opt, *CFLAGS, *extra, "-I", str(folder), "-I", str(KERNELS), "-c", str(src), "-o", str(obj)]
@@ -121,7 +121,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     stamp = lib.parent / "stamp.json"
     fd, tmp_stamp = tempfile.mkstemp(prefix=".stamp.", suffix=".tmp", dir=lib.parent)
     with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": native}) + "\n")
+        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": hot}) + "\n")
     os.replace(tmp_stamp, stamp)
     return lib
 
