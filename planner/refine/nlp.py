@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from modelgen.nlp_blocks import block_derivatives
+from modelgen.nlp_blocks import BlockDerivatives, block_derivatives
 
 __all__ = ["Block", "build_solver", "sparsity_from_triplets"]
 
@@ -33,6 +33,7 @@ class Block:
     curvature: bool = True    # False: its constraints' curvature is left out of the Lagrangian's Hessian
                               # (nearly linear constraints whose second derivatives cost more than they help)
     compiled: tuple | None = None   # (residual, Jacobian, Hessian) CompiledFunctions of z (and l), no parameters
+    derivatives: BlockDerivatives | None = None     # of fn, if the caller keeps them from one solve to the next
 
 
 class _BatchCallback(ca.Callback):
@@ -95,12 +96,15 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
     for b in blocks:
         fn, N, nz = b.fn, len(b.idx), b.idx.shape[1]
         m = fn.size1_out(0)
-        deriv = block_derivatives(fn, b.curvature)
+        deriv = b.derivatives or block_derivatives(fn, b.curvature)
         jr, jc = deriv.jacobian_pattern
         hr, hc = deriv.hessian_pattern
         Z = ca.reshape(x[b.idx.ravel().tolist()], nz, N)
         Pm = ca.DM(b.par.T)
         L = ca.reshape(lam_g[row0:row0 + m * N], m, N)
+        # The NLP's own g stays symbolic: CasADi derives the multipliers' function from it.  The g
+        # that jac_g must also return is the compiled residual where there is one (the cheaper).
+        g_sym = fn.map(N)(Z, Pm)
         if b.compiled is not None:
             residual, jacobian, hessian = (_BatchCallback(f"block{len(callbacks) + i}", c, rows, N)
                                            for i, (c, rows) in enumerate(zip(b.compiled, ([nz], [nz], [nz, m]))))
@@ -108,11 +112,9 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
             g_vals, jac_vals = residual(Z), jacobian(Z)
             hess_vals = hessian(Z, L) if hr else None
         else:
-            g_vals, jac_vals = fn.map(N)(Z, Pm), deriv.jacobian.map(N)(Z, Pm)
+            g_vals, jac_vals = g_sym, deriv.jacobian.map(N)(Z, Pm)
             hess_vals = deriv.hessian.map(N)(Z, Pm, L) if hr else None
-        # The NLP's own g stays symbolic (CasADi derives the multipliers' function from it); IPOPT
-        # evaluates the functions below.
-        g_parts.append(ca.vec(fn.map(N)(Z, Pm)))
+        g_parts.append(ca.vec(g_sym))
         g_fast.append(ca.vec(g_vals))
         rows = row0 + np.arange(N)[:, None] * m + np.asarray(jr)[None, :]
         j_rows.append(rows.ravel())

@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from modelgen.nlp_blocks import satellite_angle_residual
+from modelgen.nlp_blocks import block_derivatives, satellite_angle_residual
 from modelgen.settings import REFINE_KINDS
 
 from ..kinematics import TipErrors, satellite_angles, tip_errors
@@ -137,8 +137,8 @@ def _dynamics_block(model, n, seg_idx) -> Block:
     the model's compiled residual and derivatives where it has them (every planar model built by
     this generator)."""
     compiled = tuple(model.fn[k] for k in REFINE_KINDS) if all(k in model.fn for k in REFINE_KINDS) else None
-    return Block(satellite_angle_residual(model.casadi("sat_angle_increment"), n), seg_idx,
-                 np.zeros((len(seg_idx), 0)), compiled=compiled)
+    fn = satellite_angle_residual(model.casadi("sat_angle_increment"), n)
+    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=compiled, derivatives=block_derivatives(fn))
 
 
 def _tip_function(model, n, com):
@@ -197,8 +197,10 @@ class RefinementProblem:
         target = np.array([g.tip_position[0], g.tip_position[1],
                            g.tip_angle + 2 * math.pi * round((tip0[2] - g.tip_angle) / (2 * math.pi))])
         self.dyn = _dynamics_block(model, n, self.seg_idx)
-        self.tip = Block(_tip_function(model, n, self.com), np.arange(nw - w, nw)[None, :], target[None, :])
+        tip = _tip_function(model, n, self.com)
+        self.tip = Block(tip, np.arange(nw - w, nw)[None, :], target[None, :], derivatives=block_derivatives(tip))
         self.sep_fns = [_separation_function(self.geom, pr, n) for pr in self.pairs]
+        self._sep_derivatives = {}      # pair index -> its block's derivatives, derived once when first active
 
     def clearances(self, sat: np.ndarray, q: np.ndarray):
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
@@ -248,10 +250,13 @@ class RefinementProblem:
         nw = self.nw
         nx = nw + 2 * sum(counts)
         blocks, off = [self.dyn, self.tip], nw
-        for fn, ks, cnt, hw in zip(self.sep_fns, self.active, counts, self.half_width):
+        for i, (fn, ks, cnt, hw) in enumerate(zip(self.sep_fns, self.active, counts, self.half_width)):
             if cnt:
                 lines_idx = off + 2 * np.arange(cnt)[:, None] + np.arange(2)[None, :]
-                blocks.append(Block(fn, np.hstack([self.seg_idx[ks], lines_idx]), hw[ks][:, None]))
+                if i not in self._sep_derivatives:
+                    self._sep_derivatives[i] = block_derivatives(fn)
+                blocks.append(Block(fn, np.hstack([self.seg_idx[ks], lines_idx]), hw[ks][:, None],
+                                    derivatives=self._sep_derivatives[i]))
                 off += 2 * cnt
         hess_obj = objective_hessian(self.q_plan, self.n, self.options.smoothness, self.w, nx)
         x_ref = np.concatenate([self.w_plan, np.zeros(nx - nw)])
