@@ -16,12 +16,15 @@ from typing import Any, ClassVar
 
 __all__ = ["SpecError", "Satellite", "Link", "Robot", "RobotNaming", "load_robot", "TableReader", "file_sha256",
            "read_toml", "is_finite_number", "shown", "check_name", "parameters_sha256", "parameter_changes",
-           "MAX_PLANAR_JOINTS"]
+           "MAX_PLANAR_JOINTS", "TURN"]
 
 MAX_PLANAR_JOINTS = 10
 """The most joints a planar robot file may have: the generator's SymPy derivation expands the mass
 matrix, and its C grows fast with the joints (measured: 10 links generate and compile in about a
 minute, 15 links did not compile in 8 minutes, 30 links need gigabytes to generate)."""
+TURN = 2.0 * math.pi + 1e-9
+"""rad: the widest a revolute joint's limits may reach either way, planar or spatial (a full turn;
+1e-9 for the degrees the files give)."""
 
 
 class SpecError(ValueError):
@@ -342,6 +345,6 @@ def _check_physical(path, sat: Satellite, links: list[Link]) -> None:
             raise SpecError(path, f"links[{i}].com", f"a CoM within one link length ({link.length:g} m) of the "
                                                      f"link's midpoint, got {list(link.com)}")
         lo, hi = link.joint_limits
-        if lo < -2 * math.pi or hi > 2 * math.pi:
+        if lo < -TURN or hi > TURN:
             raise SpecError(path, f"links[{i}].joint_limits_deg", f"limits within [-360, 360] deg, got "
                                                                   f"[{math.degrees(lo):g}, {math.degrees(hi):g}]")

@@ -52,7 +52,7 @@ from .spatial_spec import (
     tuple3,
     tuple33,
 )
-from .spec import SpecError, TableReader, check_name, read_toml, shown
+from .spec import TURN, SpecError, TableReader, check_name, read_toml, shown
 
 __all__ = ["load_spatial_robot"]
 
@@ -61,8 +61,6 @@ __all__ = ["load_spatial_robot"]
 # ----------------------------------------------------------------------------------------------
 # The TOML side.
 
-TURN = 2.0 * math.pi + 1e-9
-"""rad: the widest a revolute joint's limits may reach either way (a full turn, as for planar robots)."""
 
 def _matrix33(t: TableReader, name: str, *, default: Any = ...) -> np.ndarray:
     """A 3x3 symmetric positive definite matrix, or a 3-vector meaning its diagonal."""
