@@ -79,7 +79,8 @@ def cpu_fingerprint() -> str:
     parts = [platform.machine()]
     try:
         with open("/proc/cpuinfo") as fh:
-            parts += [line.split(":", 1)[1].strip() for line in fh if line.startswith(("flags", "Features"))][:1]
+            parts += [next((line.split(":", 1)[1].strip() for line in fh
+                            if line.startswith(("flags", "Features"))), "")]
     except OSError:
         parts.append(platform.processor())
     return hashlib.sha256(" ".join(parts).encode()).hexdigest()[:16]

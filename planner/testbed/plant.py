@@ -15,7 +15,7 @@ import numpy as np
 from ..model import Model
 from .options import Disturbance
 
-__all__ = ["plant_dynamics", "tick_integrator", "unrolled_rk4", "pid_gains"]
+__all__ = ["plant_dynamics", "tick_integrator", "unrolled_rk4", "pid_gains", "triple_pole_gains"]
 
 
 def plant_dynamics(model: Model, disturbance: Disturbance):
@@ -66,11 +66,16 @@ def unrolled_rk4(rhs, z, h: float, substeps: int, project=None):
     return z
 
 
-def pid_gains(model: Model, q0, bandwidth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Kp, Ki, Kd) per joint: closed-loop poles of J s³ + Kd s² + Kp s + Ki at s = -bandwidth (triple),
-    J = the nominal reduced inertia's diagonal at ``q0``."""
-    inertia = np.diag(np.asarray(model.reduced_inertia(np.asarray(q0, float)), dtype=float)).copy()
-    w = float(bandwidth)
+def triple_pole_gains(inertia, bandwidth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Kp, Ki, Kd) per joint: closed-loop poles of J s³ + Kd s² + Kp s + Ki at s = -bandwidth
+    (triple) for joint inertias J."""
+    inertia, w = np.asarray(inertia, dtype=float), float(bandwidth)
     return 3.0 * inertia * w ** 2, inertia * w ** 3, 3.0 * inertia * w
+
+
+def pid_gains(model: Model, q0, bandwidth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`triple_pole_gains` with J = the nominal reduced inertia's diagonal at ``q0``."""
+    return triple_pole_gains(np.diag(np.asarray(model.reduced_inertia(np.asarray(q0, float)), dtype=float)),
+                             bandwidth)
 
 

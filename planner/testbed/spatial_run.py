@@ -23,6 +23,7 @@ from ..spatial.quaternion import interp_quaternions, quat_angle
 from ..validity.spatial import SpatialChecker
 from .controller import JointPID
 from .options import Disturbance, SimulationOptions
+from .plant import triple_pole_gains
 from .spatial_plant import spatial_plant_dynamics, spatial_tick_integrator
 from .ticks import control_reference, run_figures, run_ticks
 
@@ -46,8 +47,7 @@ class SpatialRunResult:
 def decoupled_gains(n: int, bandwidth: float):
     """(Kp, Ki, Kd) per joint of the inertia-decoupled loops: with the torque H*(q) times the PID
     output, each joint is a unit inertia, and the closed-loop poles sit at s = -bandwidth (triple)."""
-    w = float(bandwidth)
-    return np.full(n, 3.0 * w ** 2), np.full(n, w ** 3), np.full(n, 3.0 * w)
+    return triple_pole_gains(np.ones(n), bandwidth)
 
 
 def spatial_bodies(model: Model, attitude, q, sat_position):
