@@ -18,12 +18,10 @@ import os
 import re
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 from ..dask_backend import DaskBackend, parse_target
 from ..io.paths import results_root
 from ..io.results_folder import SIMULATION_RESULT, ResultFolder
-from ..io.trajectory_csv import read_csv
 from ..model import load_model
 from ..resources import check_samples
 from ..scenario_spatial import load_any_scenario
@@ -162,13 +160,14 @@ def run_simulate(args) -> int:
         The exit code (0).
     """
     # Imported here: the test bed (CasADi) only for the command that runs it.
+    from ..testbed.kinds import select_testbed
     from ..testbed.report import check_limits
     from ..testbed.runs import run_simulations
 
     t0 = time.perf_counter()
     scenario = load_any_scenario(args.scenario)
     robot = scenario.robot
-    bed = _test_bed(scenario.kind)
+    bed = select_testbed(scenario.kind)
     planned = bed.read(args.trajectory, robot.n, robot.path)
     options = options_from_args(args)
     span = float(planned.t[-1] - planned.t[0]) + options.settle
@@ -202,18 +201,3 @@ def run_simulate(args) -> int:
         print(line)
     print(f"  results in {folder.path}")
     return 0
-
-
-def _test_bed(kind: str) -> SimpleNamespace:
-    """What differs between the planar and the spatial test bed, as one set of functions: the
-    trajectory reader, the checks against the scenario and the robot, the report, its files and
-    the printed summary.  Imported here: the test bed (CasADi) only for the command that runs it."""
-    if kind == "spatial":
-        from ..io.spatial_csv import read_spatial_csv
-        from ..testbed import spatial_report as r
-        return SimpleNamespace(read=read_spatial_csv, check_start=r.check_spatial_start,
-                               check_kinematics=r.check_spatial_kinematics, build_report=r.build_spatial_report,
-                               write=r.write_spatial_simulation, summary_lines=r.spatial_summary_lines)
-    from ..testbed import report as r
-    return SimpleNamespace(read=read_csv, check_start=r.check_start, check_kinematics=r.check_kinematics,
-                           build_report=r.build_report, write=r.write_simulation, summary_lines=r.summary_lines)

@@ -12,8 +12,8 @@ from tqdm import tqdm
 from ..parallel import run_jobs
 from ..scenario_spatial import load_any_scenario
 from ..worker_models import RobotFile, model_for
+from .kinds import select_testbed
 from .options import SimulationOptions, draw_disturbance, run_generator
-from .run import simulate_run
 
 __all__ = ["run_simulations"]
 
@@ -23,10 +23,7 @@ def _run_job(job):
     scenario, robot, planned, options, seed, index = job
     model = model_for(robot)
     disturbance = draw_disturbance(model.robot, options, run_generator(seed, index))
-    if scenario.kind == "spatial":
-        from .spatial_run import simulate_spatial_run
-        return simulate_spatial_run(model, scenario, planned, options, disturbance, index)
-    return simulate_run(model, scenario, planned, options, disturbance, index)
+    return select_testbed(scenario.kind).run(model, scenario, planned, options, disturbance, index)
 
 
 def run_simulations(scenario, planned, options: SimulationOptions, *, runs: int, seed: int, workers: int,
