@@ -17,8 +17,12 @@ OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothin
 # compiled for this machine's instruction set: the 7-joint PVM extension costs a quarter less with
 # AVX2 than with x86-64's SSE2 baseline.  It changes no result either: the code stays ISO C with
 # no contraction and no -ffast-math, and libm picks its variant at run time whatever the flags.
-# It is a build setting, not part of the cache key: the generated C does not depend on it.
-NATIVE_FLAGS = ("-march=native",)
+# Without FMA instructions, though: GCC 12's vectoriser fuses a multiply with an add/subtract
+# pair (vfmaddsub) even under -ffp-contract=off, which changed the 5-joint planar propagate in 11
+# of 300 random calls; -mno-fma makes that impossible and costs nothing, since ISO C contracts
+# nothing anyway.  It is a build setting, not part of the cache key: the generated C does not
+# depend on it.
+NATIVE_FLAGS = ("-march=native", "-mno-fma")
 # And calls inside the library go direct instead of through its symbol table (no interposition of
 # the library's own functions, which nothing here needs): a further 4 % off the 7-joint extension,
 # the same doubles.  Kept in portable builds too; each flag is left out where the compiler refuses it.

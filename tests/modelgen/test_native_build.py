@@ -146,3 +146,21 @@ def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models,
         want, got = (m.fn[kind].batch(*args) for m in (native, portable))
         want, got = (out if isinstance(out, tuple) else (out,) for out in (want, got))
         assert len(want) == len(got) and all(np.array_equal(w, g) for w, g in zip(want, got)), kind
+
+
+@pytest.mark.slow
+def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
+    """The 5-joint model is where GCC 12 fused a multiply-add under -march=native without -mno-fma
+    (11 of 300 random propagations differed)."""
+    native = repository_models["servicer_planar_5dof"]
+    portable = portable_build(native, "servicer_planar_5dof", "servicer-planar-5dof", tmp_path, monkeypatch)
+    rng = np.random.default_rng(6)
+    count, n = 300, native.n
+    x0 = rng.uniform(-1, 1, (count, 2 + 2 * n))
+    u = rng.uniform(-2, 2, (count, n))
+    seeds = rng.uniform(-1, 1, (count, 1 + n))
+    gains = np.array([1.0, 2.0, 0.3, 1.0, 0.4, 1.0])
+    for kind, args in (("propagate", (x0, u, 0.3)), ("extend_pvm", (x0, seeds, gains))):
+        want, got = (m.fn[kind].batch(*args) for m in (native, portable))
+        want, got = (out if isinstance(out, tuple) else (out,) for out in (want, got))
+        assert all(np.array_equal(w, g) for w, g in zip(want, got)), kind

@@ -52,6 +52,8 @@ def test_native_flags_change_no_result_and_name_known_units():
     assert not [f for f in NATIVE_FLAGS if f.startswith("-O") or "fast-math" in f or "fp-contract" in f]
     assert set(NATIVE_UNITS) <= {suffix for suffix, _ in OPT_GROUPS} | {"kernels"}
     assert "" in NATIVE_UNITS                                  # the search's own generated unit
+    # No fused multiply-adds: GCC 12's vectoriser emits them under -ffp-contract=off.
+    assert "-mno-fma" in NATIVE_FLAGS
 
 
 @pytest.mark.parametrize("manifest", MANIFESTS, ids=[m.parent.name for m in MANIFESTS])
