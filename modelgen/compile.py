@@ -19,7 +19,16 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .errors import BuildError
-from .settings import CFLAGS, KERNEL_OPT, LIBRARY_FLAGS, NATIVE_FLAGS, NATIVE_UNITS, OPT_GROUPS, PORTABLE_ENV
+from .settings import (
+    CFLAGS,
+    KERNEL_OPT,
+    LIBRARY_FLAGS,
+    NATIVE_FLAGS,
+    NATIVE_UNITS,
+    OPT_GROUPS,
+    PORTABLE_ENV,
+    UNIT_FLAGS,
+)
 
 __all__ = ["KERNELS", "COMPILER", "kernel_sources", "generated_sources", "compile_into", "build_stamp", "flags",
            "native_requested", "machine_flags", "requested_flags", "cpu_fingerprint", "stamp_matches"]
@@ -35,13 +44,15 @@ def _sha256(path: Path) -> str:
 def kernel_sources(robot) -> list[Path]:
     """The hand-written C compiled beside a robot's generated code."""
     if robot.kind == "planar":
-        return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c")]
+        return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
+                                            "lanes.c")]
     return [KERNELS / "collision3d.c"]
 
 
 def flags() -> dict:
     """The compiler flags, as the cache key and the build stamp record them."""
-    return {"common": list(CFLAGS), "kernels": KERNEL_OPT, "generated": dict(OPT_GROUPS)}
+    return {"common": list(CFLAGS), "kernels": KERNEL_OPT, "generated": dict(OPT_GROUPS),
+            "units": {group: list(extra) for group, extra in UNIT_FLAGS.items()}}
 
 
 def native_requested() -> bool:
@@ -103,7 +114,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     units = []
     for src in generated_sources(robot, folder):
         group = src.stem[len(robot.c_name):]
-        units.append((src, levels[group], hot if group in NATIVE_UNITS else []))
+        units.append((src, levels[group], [*UNIT_FLAGS.get(group, ()), *(hot if group in NATIVE_UNITS else [])]))
     units += [(src, KERNEL_OPT, hot if "kernels" in NATIVE_UNITS else []) for src in kernel_sources(robot)]
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, (src, _, _) in enumerate(units)]
@@ -129,7 +140,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
 
 def build_stamp(robot, folder: Path) -> dict:
     sources = [*generated_sources(robot, folder), folder / f"{robot.c_name}.h", folder / "model_config.h",
-               *kernel_sources(robot), KERNELS / "kernels.h"]
+               *kernel_sources(robot), KERNELS / "kernels.h", KERNELS / "lane_math.h"]
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
             "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from .settings import OPT_GROUPS, opt_group
+from .lanes import lane_source
+from .settings import LANES, OPT_GROUPS, opt_group
 
 __all__ = ["emit_sources", "manifest_text", "signature"]
 
@@ -43,9 +44,11 @@ def signature(f: ca.Function) -> dict:
     }
 
 
-def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str, *, joints: int) -> dict[str, str]:
+def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str, *, joints: int,
+                 lanes: bool = False) -> dict[str, str]:
     """Return {file name: text} for ``<prefix><group>.c`` (one per optimisation group of
-    :data:`modelgen.settings.OPT_GROUPS` that has functions), ``<prefix>.h`` (every function's
+    :data:`modelgen.settings.OPT_GROUPS` that has functions; with ``lanes``, also the lane unit
+    ``<prefix>_lanes.c`` of :mod:`modelgen.lanes`), ``<prefix>.h`` (every function's
     declarations) and ``model_config.h``.
 
     Only generated code: the hand-written kernels (``modelgen/kernels/``) are compiled beside it
@@ -59,8 +62,11 @@ def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str, *, 
         c_text, h_text = _generate(prefix + suffix, group)
         files[f"{prefix}{suffix}.c"] = head + c_text
         headers.append(h_text)
+    if lanes:
+        files[f"{prefix}_lanes.c"], declarations = lane_source(prefix, funcs, head)
+        headers.append(declarations)
     files[f"{prefix}.h"] = head + "".join(headers)
-    files["model_config.h"] = _model_config(prefix, funcs, head, joints)
+    files["model_config.h"] = _model_config(prefix, funcs, head, joints, lanes)
     return files
 
 
@@ -84,7 +90,7 @@ def _generate(name: str, funcs: list[ca.Function]) -> tuple[str, str]:
     return c_text, h_text
 
 
-def _model_config(prefix: str, funcs: list[ca.Function], head: str, n: int) -> str:
+def _model_config(prefix: str, funcs: list[ca.Function], head: str, n: int, lanes: bool) -> str:
     """model_config.h: what the hand-written kernels (modelgen/kernels/) need to know of this
     robot's generated code: its function names, their work-array sizes, joints and substeps."""
     propagate = next((g for g in funcs if g.name() == f"{prefix}_propagate"), None)
@@ -96,6 +102,8 @@ def _model_config(prefix: str, funcs: list[ca.Function], head: str, n: int) -> s
 
 #define SR_NJ {n}                         /* joints */
 #define SR_SUBSTEPS {propagate.size1_out(0)}                   /* states per propagation (RK4 substeps) */
+#define SR_LANES {LANES}                      /* propagations per lane call (modelgen/lanes.py) */
+#define SR_HAS_LANES {int(lanes)}                  /* whether the model has the lane unit <prefix>_lanes.c */
 #define SR_CAT_(a, b) a##_##b
 #define SR_CAT(a, b) SR_CAT_(a, b)
 #define SR_FN(kind) SR_CAT({prefix}, kind)   /* the robot's function of that kind */

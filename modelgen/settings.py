@@ -1,8 +1,10 @@
 """Generator and build settings (imported without SymPy or CasADi): the generator's are part of the
 cache key; the machine flags (NATIVE_FLAGS, LIBRARY_FLAGS) only of the build stamp."""
 
-GENERATOR_VERSION = "11"
-CFLAGS = ("-fPIC", "-std=c99")       # every translation unit; the optimisation level per unit below
+GENERATOR_VERSION = "12"
+# Every translation unit; the optimisation level per unit below.  -fopenmp-simd honours the lane
+# unit's `#pragma omp simd` loops (and nothing else: no OpenMP runtime, no threads).
+CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")
 KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kernels/)
 # The generated code in three translation units, compiled in parallel, each as much optimised as
 # its calls need: a 10-link planar model's C took 54 s at -O2 in one unit (3 s at -O0), most of
@@ -11,8 +13,10 @@ KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kerne
 # level, so every function computes the same doubles.
 OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothing call
               ("_verify", "-O1"),     # inverse dynamics (timing, every candidate), momenta, CoM
-              ("_other", "-O0"))      # the full equations (a few thousand calls a plan), probes, tests,
+              ("_other", "-O0"),      # the full equations (a few thousand calls a plan), probes, tests,
                                       # the refinement's block (its Hessian: 90 s for 10 links at -O1)
+              ("_lanes", "-O2"))      # planar models: the propagation's right-hand side in SIMD lanes
+                                      # (modelgen.lanes), for the torque permutation
 # The units a search calls in its inner loop (the first generated group and the kernels) are also
 # compiled for this machine's instruction set: the 7-joint PVM extension costs a quarter less with
 # AVX2 than with x86-64's SSE2 baseline.  It changes no result either: the code stays ISO C with
@@ -27,7 +31,10 @@ NATIVE_FLAGS = ("-march=native", "-mno-fma")
 # the library's own functions, which nothing here needs): a further 4 % off the 7-joint extension,
 # the same doubles.  Kept in portable builds too; each flag is left out where the compiler refuses it.
 LIBRARY_FLAGS = ("-fno-semantic-interposition",)
-NATIVE_UNITS = ("", "kernels")        # the generated group "" and the hand-written kernels
+# The lane unit without errno: a sqrt that may set errno is a branch, which keeps its lane loop
+# scalar (the 4- and 5-joint right-hand sides have square roots).  errno is all it changes.
+UNIT_FLAGS = {"_lanes": ("-fno-math-errno",)}
+NATIVE_UNITS = ("", "_lanes", "kernels")   # the generated groups "" and "_lanes", the hand-written kernels
 PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
 """Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""
 REFINE_KINDS = ("refine_sat_angle", "refine_sat_angle_jacobian", "refine_sat_angle_hessian")
@@ -40,5 +47,11 @@ OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic
 def opt_group(kind: str) -> str:
     """The suffix of the translation unit a generated function of this kind goes to."""
     return "_verify" if kind in VERIFY_KINDS else "_other" if kind in OTHER_KINDS else ""
+LANES = 4           # propagations per lane call: a 256-bit vector of doubles (AVX2)
+# Planar robots with more joints get no lane unit: their torque permutation (3^7 = 2187 and more
+# propagations an extension) is too dear to plan with anyway, and the unit's compile time grows
+# with the right-hand side (a 10-joint one doubled the model's compile, 15 to 28 s).  Their
+# propagate_lanes runs the generated propagate torque by torque.
+LANE_MAX_JOINTS = 6
 RK4_SUBSTEPS = 4    # RK4 substeps per propagation; the states after each are returned
 GAUSS_POINTS = 5    # Gauss-Legendre points of the satellite-angle line integral per segment

@@ -1,4 +1,4 @@
-/* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, collision3d.c).
+/* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, lanes.c, collision3d.c).
    Included after the generated model_config.h, which defines SR_FN(kind) (the robot's function
    names), SR_SZ(kind, what) (their work-array sizes), SR_NJ and SR_SUBSTEPS. */
 #ifndef SR_KERNELS_H
@@ -6,13 +6,6 @@
 
 #ifndef SR_EXPORT
 #define SR_EXPORT __attribute__((visibility("default")))
-/* collision3d.c: for each of n spatial configurations (ε (4), q_1..q_NJ), out[k] = 1 if valid. */
-SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double* com, const double* limits,
-                                   const double* radius, const double* boxes, casadi_int n_box,
-                                   const double* spheres, casadi_int n_sph, const double* sat_boxes,
-                                   casadi_int n_sat, const long long* pairs, casadi_int n_pairs, double margin,
-                                   double* out);
-
 #endif
 #define SR_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define SR_SHOOT_MAX_STEPS 8        /* most steps of the shooting problem (shoot.c) */
@@ -26,6 +19,11 @@ SR_EXPORT int SR_FN(valid_configurations)(casadi_int n, const double* cfg, const
 SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double* scale, const double* umax,
                            long long steps, long long iterations, double dt, double* u, double* states,
                            double* residual);
+
+/* lanes.c: n propagations of x0 (2 + 2 NJ) under torques u (n x NJ) for dt, SR_LANES at a time;
+   states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major (the generated propagate's rows). */
+SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
+                                     double* states);
 
 /* collision3d.c: for each of n spatial configurations (ε (4), q_1..q_NJ), out[k] = 1 if valid. */
 SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double* com, const double* limits,

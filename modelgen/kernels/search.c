@@ -7,7 +7,7 @@
    from a k-d tree per search tree, grown by insertion; each accepted node is queried against the
    other tree to keep the closest pair up to date, and a connection step's node is kept only if it
    made progress toward its target.  The extension is the PVM (the model's extend_pvm) or the
-   torque permutation (all combinations through its propagate, the one closest to the seed kept);
+   torque permutation (all combinations, SR_LANES at a time through lanes.c, the one closest to the seed kept);
    an edge is accepted if its states, and linear interpolations between consecutive ones no
    coarser than `resolution`, are valid (valid_configurations of collision.c).
    planner/search/reference.py is the Python statement of the same loop that this is tested
@@ -419,21 +419,24 @@ static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const d
     if (SR_FN(extend_pvm)(arg, res, iw, w, 0)) return 1;
     sr_store_states(out, states);
   } else {
-    double best = INFINITY;
-    long long c, k;
-    for (c = 0; c < P->n_combos; ++c) {
-      double d2 = 0.0;
-      arg[0] = near; arg[1] = P->combos + c * SR_NJ; arg[2] = &t->dt;
-      res[0] = out;
-      if (SR_FN(propagate)(arg, res, iw, w, 0)) return 1;
-      for (k = 0; k < SR_D; ++k) {      /* the last state, row S - 1 of the column-major matrix */
-        double diff = (out[k * SR_S + SR_S - 1] - seed[k]) * P->scale[k];
-        d2 += diff * diff;
-      }
-      if (d2 < best) {
-        best = d2;
-        sr_store_states(out, states);
-        for (k = 0; k < SR_NJ; ++k) torque[k] = P->combos[c * SR_NJ + k];
+    /* The combinations SR_LANES at a time (lanes.c); the first closest is kept. */
+    double best = INFINITY, group[SR_LANES * SR_S * SR_D];
+    long long c, k, l;
+    for (c = 0; c < P->n_combos; c += SR_LANES) {
+      long long used = P->n_combos - c < SR_LANES ? P->n_combos - c : SR_LANES;
+      if (SR_FN(propagate_lanes)(near, P->combos + c * SR_NJ, used, t->dt, group)) return 1;
+      for (l = 0; l < used; ++l) {
+        const double* last = group + (l * SR_S + SR_S - 1) * SR_D;
+        double d2 = 0.0;
+        for (k = 0; k < SR_D; ++k) {
+          double diff = (last[k] - seed[k]) * P->scale[k];
+          d2 += diff * diff;
+        }
+        if (d2 < best) {
+          best = d2;
+          memcpy(states, group + l * SR_S * SR_D, sizeof(double) * SR_S * SR_D);
+          for (k = 0; k < SR_NJ; ++k) torque[k] = P->combos[(c + l) * SR_NJ + k];
+        }
       }
     }
   }

@@ -1,6 +1,7 @@
 """Tree extension: PVM node generation (paper Eqs. 22-24) and torque permutation (the baseline)."""
 from __future__ import annotations
 
+import ctypes
 import itertools
 
 import numpy as np
@@ -9,7 +10,7 @@ from ..model import Model
 from ..scenario import PlannerSettings
 from .space import StateSpace
 
-__all__ = ["PVMExtender", "TorquePermutationExtender", "make_extender"]
+__all__ = ["PVMExtender", "LanePropagator", "TorquePermutationExtender", "make_extender"]
 
 
 class PVMExtender:
@@ -27,23 +28,54 @@ class PVMExtender:
         return states, torques
 
 
+class LanePropagator:
+    """Propagations of one node under many torques, SR_LANES at a time in SIMD lanes: the model's
+    ``<robot>_propagate_lanes`` (``modelgen/kernels/lanes.c``), which the compiled search's torque
+    permutation calls too.  Its sines are lane_math.h's, so its states differ from
+    ``model.fn["propagate"]``'s by rounding (docs/design.md, "Torque permutation in SIMD lanes")."""
+
+    def __init__(self, model: Model):
+        self.fn = model.lib[f"{model.robot.c_name}_propagate_lanes"]
+        self.fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p]
+        self.fn.restype = ctypes.c_int
+        self.substeps = model.fn["propagate"].outputs[0][1]
+        self.n, self.node_size = model.n, model.node_size
+
+    def __call__(self, node: np.ndarray, torques: np.ndarray, dt: float) -> np.ndarray:
+        """The states (torques, substeps, node size) of ``node`` propagated for ``dt`` under each row of
+        ``torques`` (count x joints)."""
+        node = np.ascontiguousarray(node, dtype=float)
+        torques = np.ascontiguousarray(torques, dtype=float)
+        if node.shape != (self.node_size,) or torques.ndim != 2 or torques.shape[1] != self.n:
+            raise ValueError(f"lane propagation: a node of {self.node_size} and torques of shape (count, {self.n}) "
+                             f"expected, got {node.shape} and {torques.shape}")
+        out = np.empty((len(torques), self.substeps, self.node_size))
+        if self.fn(node.ctypes.data, torques.ctypes.data, len(torques), float(dt), out.ctypes.data):
+            raise RuntimeError("the lane propagation failed (the generated propagate returned an error)")
+        return out
+
+
 class TorquePermutationExtender:
-    """All 3^n combinations of {-u_c, 0, +u_c} per joint; keeps the result closest to the seed."""
+    """All 3^n combinations of {-u_c, 0, +u_c} per joint; keeps the result closest to the seed.
+    The combinations are propagated by :class:`LanePropagator`, as in the compiled search, so that
+    this extender and the search grow the same trees."""
 
     def __init__(self, model: Model, settings: PlannerSettings, space: StateSpace, direction: int):
-        self.fn = model.fn["propagate"]
+        self.lanes = LanePropagator(model)
         umax = np.array([l.max_torque for l in model.robot.links]) * settings.torque_permutation_level
         self.combos = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=model.n))) * umax
         self.dt = direction * settings.dt
         self.space = space
 
+    def propagate(self, node: np.ndarray) -> np.ndarray:
+        """The states of every combination from one node: (combinations, substeps, node size)."""
+        return self.lanes(node, self.combos, self.dt)
+
     def __call__(self, near: np.ndarray, seeds: np.ndarray):
-        b, c = len(near), len(self.combos)
-        states = self.fn.batch(np.repeat(near, c, axis=0), np.tile(self.combos, (b, 1)), self.dt)
-        states = states.reshape(b, c, *states.shape[1:])
+        states = np.stack([self.propagate(node) for node in near])
         d = self.space.distance(states[:, :, -1, :], seeds[:, None, :])
         best = d.argmin(axis=1)
-        return states[np.arange(b), best], self.combos[best]
+        return states[np.arange(len(near)), best], self.combos[best]
 
 
 def make_extender(kind: str, model: Model, settings: PlannerSettings, space: StateSpace, direction: int):

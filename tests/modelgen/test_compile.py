@@ -30,7 +30,7 @@ def sha(path: Path) -> str:
 
 def test_kernel_sources_per_kind_exist_and_cover_every_kernel():
     planar, spatial = mc.kernel_sources(PLANAR), mc.kernel_sources(SPATIAL)
-    assert [p.name for p in planar] == ["collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c"]
+    assert [p.name for p in planar] == ["collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c", "lanes.c"]
     assert [p.name for p in spatial] == ["collision3d.c"]
     # No kernel file is left uncompiled by both kinds.
     assert {p.name for p in planar + spatial} == {p.name for p in mc.KERNELS.glob("*.c")}
@@ -43,8 +43,9 @@ def test_generated_sources_lists_the_existing_units_in_group_order(tmp_path):
 
 
 def test_flags_are_the_settings_and_json_round_trip():
-    want = {"common": ["-fPIC", "-std=c99"], "kernels": "-O2", "generated": {"": "-O2", "_verify": "-O1",
-                                                                               "_other": "-O0"}}
+    want = {"common": ["-fPIC", "-std=c99", "-fopenmp-simd"], "kernels": "-O2",
+            "generated": {"": "-O2", "_verify": "-O1", "_other": "-O0", "_lanes": "-O2"},
+            "units": {"_lanes": ["-fno-math-errno"]}}
     assert mc.flags() == want and json.loads(json.dumps(mc.flags())) == want
 
 
@@ -77,7 +78,7 @@ def test_compile_into_builds_each_unit_at_its_level_and_stamps_the_sources(units
     stamp = json.loads((lib.parent / "stamp.json").read_text())
     assert stamp["compiler"] == "cc" and stamp["cflags"] == mc.flags()
     want = {name: sha(units / name) for name in ("x.c", "x_verify.c", "x_other.c", "x.h")}
-    assert stamp["sources_sha256"] == want | {"kernels.h": sha(mc.KERNELS / "kernels.h")}
+    assert stamp["sources_sha256"] == want | {name: sha(mc.KERNELS / name) for name in ("kernels.h", "lane_math.h")}
     # Nothing else is left in build/: the objects' temporary folder and the stamp's temporary are gone.
     assert sorted(p.name for p in lib.parent.iterdir()) == ["libx.so", "stamp.json"]
 

@@ -152,6 +152,8 @@ def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models,
 def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
     """The 5-joint model is where GCC 12 fused a multiply-add under -march=native without -mno-fma
     (11 of 300 random propagations differed)."""
+    from planner.search.extend import TorquePermutationExtender
+
     native = repository_models["servicer_planar_5dof"]
     portable = portable_build(native, "servicer_planar_5dof", "servicer-planar-5dof", tmp_path, monkeypatch)
     rng = np.random.default_rng(6)
@@ -164,3 +166,7 @@ def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(reposito
         want, got = (m.fn[kind].batch(*args) for m in (native, portable))
         want, got = (out if isinstance(out, tuple) else (out,) for out in (want, got))
         assert all(np.array_equal(w, g) for w, g in zip(want, got)), kind
+    settings = SimpleNamespace(torque_permutation_level=1.0, dt=0.3)
+    lanes = [TorquePermutationExtender(m, settings, None, +1) for m in (native, portable)]   # no space: no choice
+    for node in x0[:40]:
+        assert np.array_equal(lanes[0].propagate(node), lanes[1].propagate(node))

@@ -18,6 +18,7 @@ from modelgen.settings import (
     OPT_GROUPS,
     OTHER_KINDS,
     RK4_SUBSTEPS,
+    UNIT_FLAGS,
     VERIFY_KINDS,
     opt_group,
 )
@@ -32,7 +33,7 @@ def test_opt_group_sends_each_listed_kind_to_its_unit_and_the_rest_to_the_main_o
     # What the search calls, and any kind the lists do not name, is compiled at the highest level.
     for kind in ("propagate", "extend_pvm", "sat_rate_map", "tip_pose", "no_such_kind", ""):
         assert opt_group(kind) == ""
-    assert dict(OPT_GROUPS) == {"": "-O2", "_verify": "-O1", "_other": "-O0"}
+    assert dict(OPT_GROUPS) == {"": "-O2", "_verify": "-O1", "_other": "-O0", "_lanes": "-O2"}
 
 
 def test_kind_lists_are_disjoint_and_name_real_planar_functions():
@@ -54,6 +55,12 @@ def test_native_flags_change_no_result_and_name_known_units():
     assert "" in NATIVE_UNITS                                  # the search's own generated unit
     # No fused multiply-adds: GCC 12's vectoriser emits them under -ffp-contract=off.
     assert "-mno-fma" in NATIVE_FLAGS
+
+
+def test_unit_flags_change_no_value_and_name_known_units():
+    # errno is not a value; these flags leave every double as it is.
+    assert set(UNIT_FLAGS) <= {suffix for suffix, _ in OPT_GROUPS}
+    assert {flag for extra in UNIT_FLAGS.values() for flag in extra} <= {"-fno-math-errno"}
 
 
 @pytest.mark.parametrize("manifest", MANIFESTS, ids=[m.parent.name for m in MANIFESTS])

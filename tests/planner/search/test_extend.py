@@ -1,7 +1,7 @@
 """planner.search.extend: the PVM extender's gains in the generated function's order (docs/design.md 3.4), its edge
 as propagate over the tree's signed dt, the direction convention (from rest both directions push with the same
-torque toward the seed), and the torque-permutation extender's 3^n combinations and its choice, against a
-one-by-one search over them."""
+torque toward the seed), the lane propagator against propagate, and the torque-permutation extender's 3^n
+combinations and its choice, against a one-by-one search over them."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,7 +13,7 @@ import pytest
 
 from planner.model import load_model
 from planner.scenario import load_scenario
-from planner.search.extend import PVMExtender, TorquePermutationExtender, make_extender
+from planner.search.extend import LanePropagator, PVMExtender, TorquePermutationExtender, make_extender
 from planner.search.space import StateSpace
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -93,6 +93,20 @@ def test_torque_permutation_keeps_the_combination_closest_to_the_seed(setup, dir
         best = int(np.argmin([space.distance(e[-1], seeds[k]) for e in ends]))
         np.testing.assert_array_equal(torques[k], ext.combos[best])
         np.testing.assert_allclose(states[k], ends[best], rtol=0, atol=1e-13)
+
+
+def test_the_lane_propagator_is_propagate_to_rounding_for_any_number_of_torques(setup):
+    sc, model, space = setup
+    lanes = LanePropagator(model)
+    node = _nodes(model, space, 1, 5)[0]
+    torques = np.random.default_rng(6).uniform(-1, 1, (7, model.n))
+    states = lanes(node, torques, -sc.settings.dt)
+    assert states.shape == (7, 4, space.dim)
+    for u, got in zip(torques, states):
+        np.testing.assert_allclose(got, model.propagate(node, u, -sc.settings.dt), rtol=0, atol=1e-13)
+    assert np.array_equal(lanes(node, torques[2:3], -sc.settings.dt)[0], states[2])
+    with pytest.raises(ValueError, match=r"torques of shape \(count, 3\) expected, got \(8,\) and \(7, 2\)"):
+        lanes(node, torques[:, :2], 0.3)
 
 
 def test_make_extender_picks_the_kind_and_direction(setup):
