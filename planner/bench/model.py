@@ -72,4 +72,22 @@ def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=p
     per_ext = figures["extend_pvm"][1]
     out(f"propagation kernel (extend_pvm, batched): {per_ext:.3f} us per extension; "
         f"floor for one BiRRT iteration (2 extensions): {2 * per_ext:.3f} us")
+    if robot.kind == "planar":
+        figures["propagate_lanes"] = _lane_figures(model, rng, batch, repeat, out)
     return figures
+
+
+def _lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, float]:
+    """The torque permutation's propagations from one node: the generated propagate batched (one
+    at a time, libm's sines) against the lane kernel (SR_LANES at a time); µs per propagation."""
+    from ..search.extend import LanePropagator
+
+    lanes = LanePropagator(model)
+    node = rng.uniform(-1.0, 1.0, model.node_size)
+    torques = rng.uniform(-1.0, 1.0, (batch, model.n)) * [link.max_torque for link in model.robot.links]
+    nodes = np.repeat(node[None, :], batch, axis=0)
+    scalar = _best_time(lambda: model.fn["propagate"].batch(nodes, torques, 0.3), repeat, 20) / batch * 1e6
+    vector = _best_time(lambda: lanes(node, torques, 0.3), repeat, 20) / batch * 1e6
+    out(f"torque permutation, {3 ** model.n} propagations per extension: propagate batched {scalar:.3f} us, "
+        f"in SIMD lanes {vector:.3f} us per propagation ({scalar / vector:.1f}x)")
+    return scalar, vector
