@@ -35,7 +35,7 @@ from pathlib import Path
 
 from .compile import compile_into, flags, generated_sources, kernel_sources, stamp_matches
 from .errors import BuildError, FolderInUse
-from .settings import GAUSS_POINTS, GENERATOR_VERSION, LANE_MAX_JOINTS, REFINE_KINDS, RK4_SUBSTEPS
+from .settings import GAUSS_POINTS, GENERATOR_VERSION, LANE_MAX_JOINTS, LANES, REFINE_KINDS, RK4_SUBSTEPS
 from .spatial_spec import SpatialRobot
 from .spec import Robot, load_robot, parameter_changes
 
@@ -74,6 +74,8 @@ def cache_key(robot: Robot) -> dict:
         "casadi_version": version("casadi"),
         "cflags": flags(),
         "rk4_substeps": RK4_SUBSTEPS,
+        "lanes": LANES,
+        "lane_max_joints": LANE_MAX_JOINTS,
         "gauss_points": GAUSS_POINTS,
     } | _spatial_key(robot)
 
@@ -165,6 +167,8 @@ def generate(robot: Robot, root: Path | None = None, out: Path | None = None) ->
     files = emit_sources(robot.c_name, funcs, comment, joints=robot.n, lanes=lanes)
     for name, text in files.items():
         _write_atomic(out / name, text)
+    if not lanes:                           # no longer a lane model: its old lane unit must not be compiled
+        (out / f"{robot.c_name}_lanes.c").unlink(missing_ok=True)
     casadi_file = out / f"{robot.c_name}.casadi"
     _write_serialized(casadi_file, [f for f, k in zip(funcs, kinds) if k not in not_serialized] + extra)
     hashes = {name: _sha256(out / name) for name in sorted(files)}

@@ -13,14 +13,16 @@ lane l.  Only dense inputs and outputs and the operations of :data:`BINARY`, :da
 """
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 __all__ = ["BINARY", "UNARY", "CALLS", "LANE_KINDS", "lane_function", "lane_declaration", "propagation_parts",
            "lane_source"]
 
-BINARY = {ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}", ca.OP_DIV: "{0} / {1}",
-          ca.OP_FMIN: "fmin({0}, {1})", ca.OP_FMAX: "fmax({0}, {1})"}
-"""Two-argument operations, written as CasADi's C writes them (its casadi_fmin is C99's fmin)."""
+BINARY = {ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}", ca.OP_DIV: "{0} / {1}"}
+"""Two-argument operations, written as CasADi's C writes them.  (fmin and fmax are left out: GCC
+does not vectorise C99's NaN rules for them, so one would keep the whole loop scalar.)"""
 UNARY = {ca.OP_ASSIGN: "{0}", ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_TWICE: "2. * {0}",
          ca.OP_INV: "1. / {0}", ca.OP_SQRT: "sqrt({0})", ca.OP_FABS: "fabs({0})"}
 """One-argument operations done in the lane loop (sqrt and fabs are single instructions)."""
@@ -72,10 +74,19 @@ def _res(f: ca.Function, i: int) -> str:
     return f"out_{f.name_out(i)}"
 
 
+def _literal(value: float) -> str:
+    """A double as an exact C literal (hexadecimal; math.h's macros where there is no number)."""
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return value.hex()
+
+
 def _instruction(f: ca.Function, k: int) -> str:
     op, ins, outs = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
     if op == ca.OP_CONST:
-        return f"    w{outs[0]} = {float(f.instruction_constant(k)).hex()};\n"
+        return f"    w{outs[0]} = {_literal(float(f.instruction_constant(k)))};\n"
     if op == ca.OP_INPUT:
         return f"    w{outs[0]} = {_arg(f, ins[0])}[{ins[1]} * SR_LANES + l];\n"
     if op == ca.OP_OUTPUT:

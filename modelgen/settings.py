@@ -6,8 +6,8 @@ GENERATOR_VERSION = "12"
 # unit's `#pragma omp simd` loops (and nothing else: no OpenMP runtime, no threads).
 CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")
 KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kernels/)
-# The generated code in three translation units, compiled in parallel, each as much optimised as
-# its calls need: a 10-link planar model's C took 54 s at -O2 in one unit (3 s at -O0), most of
+# The generated code in translation units compiled in parallel, each as much optimised as its
+# calls need (a CasADi unit per group of kinds, opt_group below, and a planar model's lane unit): a 10-link planar model's C took 54 s at -O2 in one unit (3 s at -O0), most of
 # it in functions that a plan calls a few thousand times (verification) or never (probes).
 # The optimisation level changes no result: ISO C (-std=c99) contracts no multiply-adds at any
 # level, so every function computes the same doubles.
@@ -23,10 +23,11 @@ OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothin
 # no contraction and no -ffast-math, and libm picks its variant at run time whatever the flags.
 # Without FMA instructions, though: GCC 12's vectoriser fuses a multiply with an add/subtract
 # pair (vfmaddsub) even under -ffp-contract=off, which changed the 5-joint planar propagate in 11
-# of 300 random calls; -mno-fma makes that impossible and costs nothing, since ISO C contracts
-# nothing anyway.  It is a build setting, not part of the cache key: the generated C does not
-# depend on it.
-NATIVE_FLAGS = ("-march=native", "-mno-fma")
+# of 300 random calls.  -mno-fma makes that impossible on AVX2 and -mno-avx512f on AVX-512 CPUs
+# (whose AVX512VL has fused instructions of its own); neither costs anything, since ISO C
+# contracts nothing and the lanes are 256 bits wide.  It is a build setting, not part of the
+# cache key: the generated C does not depend on it.
+NATIVE_FLAGS = ("-march=native", "-mno-fma", "-mno-avx512f")
 # And calls inside the library go direct instead of through its symbol table (no interposition of
 # the library's own functions, which nothing here needs): a further 4 % off the 7-joint extension,
 # the same doubles.  Kept in portable builds too; each flag is left out where the compiler refuses it.
@@ -47,6 +48,8 @@ OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic
 def opt_group(kind: str) -> str:
     """The suffix of the translation unit a generated function of this kind goes to."""
     return "_verify" if kind in VERIFY_KINDS else "_other" if kind in OTHER_KINDS else ""
+
+
 LANES = 4           # propagations per lane call: a 256-bit vector of doubles (AVX2)
 # Planar robots with more joints get no lane unit: their torque permutation (3^7 = 2187 and more
 # propagations an extension) is too dear to plan with anyway, and the unit's compile time grows

@@ -1,4 +1,5 @@
-"""Compiling lane code for the tests: a few C sources into a throwaway shared library."""
+"""Compiling lane code for the tests: a few C sources into a throwaway shared library, with the lane
+unit's own flags (vectorised for this CPU) or as a plain scalar build."""
 from __future__ import annotations
 
 import ctypes
@@ -6,15 +7,17 @@ import subprocess
 from pathlib import Path
 
 from modelgen.compile import KERNELS, machine_flags
+from modelgen.settings import CFLAGS, UNIT_FLAGS
 
-SCALAR = ("-O2", "-std=c99", "-fPIC")                       # no -fopenmp-simd: one lane at a time
-VECTOR = ("-O2", "-std=c99", "-fPIC", "-fopenmp-simd")      # plus this machine's flags below
+VECTOR = ("-O2", *CFLAGS, *UNIT_FLAGS["_lanes"])            # the lane unit's flags, plus this machine's
+SCALAR = ("-O2", "-std=c99", "-fPIC", "-fno-tree-vectorize")  # no SIMD: one lane at a time
 
 
-def build(tmp: Path, name: str, sources, *, vector: bool = True, libm: bool = False, include=()) -> ctypes.CDLL:
+def build(tmp: Path, name: str, sources, *, vector: bool = True, libm: bool = False, include=(),
+          extra=()) -> ctypes.CDLL:
     """Compile ``sources`` into ``tmp/<name>.so``: vectorised for this CPU or scalar, with
     lane_math.h's sines or (``libm``) libm's."""
-    flags = [*(VECTOR if vector else SCALAR), *(machine_flags() if vector else [])]
+    flags = [*(VECTOR if vector else SCALAR), *(machine_flags() if vector else []), *extra]
     if libm:
         flags.append("-DSR_LANE_LIBM")
     lib = tmp / f"{name}.so"
@@ -22,3 +25,11 @@ def build(tmp: Path, name: str, sources, *, vector: bool = True, libm: bool = Fa
     subprocess.run(["cc", *flags, *incs, "-shared", "-o", str(lib), *map(str, sources), "-lm"],
                    check=True, capture_output=True, text=True)
     return ctypes.CDLL(str(lib))
+
+
+def vectorised_loops(tmp: Path, source: Path, include=()) -> list[str]:
+    """The compiler's report of the loops it vectorised in ``source`` (compiled with the lane flags)."""
+    incs = [arg for folder in (*include, KERNELS) for arg in ("-I", str(folder))]
+    proc = subprocess.run(["cc", *VECTOR, *machine_flags(), "-fopt-info-vec-optimized", *incs, "-c", str(source),
+                           "-o", str(tmp / f"{source.stem}.o")], check=True, capture_output=True, text=True)
+    return [line for line in proc.stderr.splitlines() if "loop vectorized" in line]

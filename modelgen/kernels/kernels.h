@@ -1,6 +1,7 @@
 /* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, lanes.c, collision3d.c).
    Included after the generated model_config.h, which defines SR_FN(kind) (the robot's function
-   names), SR_SZ(kind, what) (their work-array sizes), SR_NJ and SR_SUBSTEPS. */
+   names), SR_SZ(kind, what) (their work-array sizes), SR_NJ, SR_SUBSTEPS, SR_LANES and
+   SR_HAS_LANES (lanes.c). */
 #ifndef SR_KERNELS_H
 #define SR_KERNELS_H
 

@@ -2,15 +2,15 @@
    cos are scalar calls, which kept the torque permutation's propagations at one lane each).
 
    Method: x = k·π/2 + r with k the nearest integer to x·2/π and r = x − k·π/2 by Cody–Waite
-   (π/2 in three parts, the first two of 33 significant bits, so k·P1 and k·P2 are exact for
-   |k| < 2^20); then polynomials in t = r² on |r| ≤ π/4, sin r = r + r³·S(t) and
+   (π/2 in three parts, the first two of at most 33 significant bits, so k·P1 and k·P2 are exact
+   for |k| < 2^20); then polynomials in t = r² on |r| ≤ π/4, sin r = r + r³·S(t) and
    cos r = 1 − t/2 + t²·C(t), S and C of degree 5, fitted by least squares to the relative error
    on 120 Chebyshev nodes at 60 digits (mpmath).  Their approximation error is below 1.2e-17
    relative; the rounding of the evaluation dominates (tests/modelgen/test_lane_math.py measures
    the error against mpmath).  The quadrant of k picks ±sin r or ±cos r.
 
    Beyond |x| = SR_TRIG_LIMIT (and for inf and NaN) the answer is not this one: SR_LANE_FAR tells
-   the caller, which recomputes with libm, so every input gets an answer as accurate as libm's.
+   the caller, which recomputes with libm, so such an input gets libm's answer.
    The search's angles are joint angles and their sums, far inside the limit.
 
    Only IEEE operations in a fixed order (no contraction: the units are ISO C), so a vectorised and
@@ -94,9 +94,9 @@ SR_INLINE double sr_cos_poly(double r, double y) {
 }
 
 SR_INLINE double sr_sin_core(double x) {
-  sr_bits_t q;
+  sr_bits_t q, zero = (sr_bits(x) & 0x7fffffffffffffffULL) == 0;   /* sin(−0) is −0, as libm's */
   double y, r = sr_reduce(x, &y, &q);
-  return sr_pick(q & 1, sr_cos_poly(r, y), sr_sin_poly(r, y), q >> 1);
+  return sr_pick(zero, x, sr_pick(q & 1, sr_cos_poly(r, y), sr_sin_poly(r, y), q >> 1), 0);
 }
 
 SR_INLINE double sr_cos_core(double x) {

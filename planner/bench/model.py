@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from modelgen.spec import load_robot
 from ..errors import UserError
 from ..model import load_model
 
-__all__ = ["run_model_benchmark"]
+__all__ = ["ModelFigures", "run_model_benchmark"]
 
 
 def _best_time(fn, repeat: int, number: int) -> float:
@@ -42,7 +43,16 @@ def _random_args(f, rng, count=None):
     return args
 
 
-def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=print) -> dict:
+@dataclass(frozen=True)
+class ModelFigures:
+    """What ``bench-model`` measured, in µs: ``functions`` {kind: (single call, per batched item)}
+    for every generated function; ``lanes`` (the generated propagate batched, the lane kernel) per
+    propagation of the torque permutation, for a planar model (else None)."""
+    functions: dict
+    lanes: tuple | None
+
+
+def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=print) -> ModelFigures:
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise UserError(f"--batch: an integer >= 1 expected, got {batch!r}")
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
@@ -72,9 +82,8 @@ def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=p
     per_ext = figures["extend_pvm"][1]
     out(f"propagation kernel (extend_pvm, batched): {per_ext:.3f} us per extension; "
         f"floor for one BiRRT iteration (2 extensions): {2 * per_ext:.3f} us")
-    if robot.kind == "planar":
-        figures["propagate_lanes"] = _lane_figures(model, rng, batch, repeat, out)
-    return figures
+    lanes = _lane_figures(model, rng, batch, repeat, out) if robot.kind == "planar" else None
+    return ModelFigures(figures, lanes)
 
 
 def _lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, float]:

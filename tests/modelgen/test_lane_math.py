@@ -80,6 +80,12 @@ def test_a_vectorised_and_a_scalar_build_compute_the_same_doubles(libs):
     assert np.array_equal(vector, call(libs["scalar"], "lane_sin", x))
 
 
+def test_the_signs_of_zero_are_libms(libs):
+    zeros = np.array([0.0, -0.0])
+    assert np.signbit(call(libs["vector"], "simd_sin", np.r_[zeros, zeros])).tolist() == [False, True] * 2
+    assert call(libs["vector"], "lane_cos", zeros).tolist() == [1.0, 1.0]
+
+
 def test_arguments_beyond_the_range_are_flagged_for_libm(libs):
     x = np.array([0.0, 1e5, -1e5, np.nextafter(1e5, np.inf), -2e5, 1e300, np.inf, -np.inf, np.nan, 3.0])
     assert call(libs["vector"], "lane_far", x).tolist() == [0, 0, 0, 1, 1, 1, 1, 1, 1, 0]

@@ -7,7 +7,7 @@ import ctypes
 
 import numpy as np
 import pytest
-from lane_build import build
+from lane_build import build, vectorised_loops
 
 from modelgen.compile import KERNELS
 
@@ -77,8 +77,22 @@ def test_a_scalar_build_computes_the_same_doubles(model, tmp_path):
 def test_angles_beyond_the_lane_range_get_propagates_answer(model):
     lanes = bind(model.lib, model.robot.c_name)
     x0, u, dt = next(cases(model, 4))
-    x0[1 + model.n - 1] = 3e5                        # the last joint angle
+    x0[model.n] = 3e5                                # the last joint angle: beyond at the first sine
     assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
+    # From 0 at 1e6 rad/s the angle passes 1e5 during the second substep, after the first row was
+    # written: the group's rows are all rewritten.  (A lane's answer then depends on its group:
+    # the three others get libm's sines too.)
+    # (At such rates the arm's dynamics blow up to NaN by the last rows, in both.)
+    x0[model.n], x0[-1] = 0.0, 1e6
+    got = lanes(x0, u, dt)
+    assert np.isfinite(got[:, 0]).all() and np.array_equal(got, generated(model, x0, u, dt), equal_nan=True)
+
+
+def test_the_committed_lane_units_are_vectorised(model, tmp_path):
+    """One vectorised loop per lane function (a branch in the body, such as an errno check of sqrt,
+    would leave the loop scalar without failing anything else)."""
+    folder = model.library.parent.parent
+    assert len(vectorised_loops(tmp_path, folder / f"{model.robot.c_name}_lanes.c", include=[folder])) == 2
 
 
 def test_any_number_of_torques_gives_each_its_own_propagation(model):

@@ -8,7 +8,7 @@ import ctypes
 import casadi as ca
 import numpy as np
 import pytest
-from lane_build import build
+from lane_build import build, vectorised_loops
 
 from modelgen.lanes import LANE_KINDS, lane_declaration, lane_function, lane_source, propagation_parts
 from modelgen.settings import LANES
@@ -16,7 +16,8 @@ from modelgen.settings import LANES
 X, Y = ca.SX.sym("x", 3), ca.SX.sym("y", 2)
 # Every operation the translation supports, in expressions CasADi keeps as they are.
 OUTPUTS = [X[0] * Y[0] + X[1] / Y[1] - X[2], -X[0], X[1] ** 2, 2 * X[2], 1 / Y[0], ca.sqrt(ca.fabs(X[0])),
-           ca.fmin(X[0], Y[0]), ca.fmax(X[1], Y[1]), ca.sin(X[0] + X[1]) * ca.cos(X[2]), ca.cos(X[0] - Y[1]) + 0.25]
+           ca.sin(X[0] + X[1]) * ca.cos(X[2]), ca.cos(X[0] - Y[1]) + 0.25]
+TRIG = 6                   # the outputs from here on have a sine or cosine
 FUNCTION = ca.Function("f", [X, Y], [ca.vertcat(*OUTPUTS)], ["x", "y"], ["out"])
 
 
@@ -62,8 +63,8 @@ def test_with_lane_maths_sines_the_lanes_agree_to_rounding(tmp_path):
         flag, (out,) = evaluate(fn, FUNCTION, inputs)
         expected = casadi_values(FUNCTION, inputs)
         assert flag == 0
-        assert np.array_equal(out[:8], expected[:8])            # no sine or cosine: the same doubles
-        assert np.allclose(out[8:], expected[8:], rtol=0, atol=8e-16)
+        assert np.array_equal(out[:TRIG], expected[:TRIG])      # no sine or cosine: the same doubles
+        assert np.allclose(out[TRIG:], expected[TRIG:], rtol=0, atol=8e-16)
         assert np.array_equal(out, evaluate(scalar, FUNCTION, inputs)[1][0])
 
 
@@ -77,9 +78,25 @@ def test_a_lane_whose_angle_is_beyond_the_range_is_flagged(tmp_path):
     assert evaluate(fn, FUNCTION, inputs)[0] == 1
 
 
+def test_the_lane_loop_is_vectorised(tmp_path):
+    source = tmp_path / "f_lanes.c"
+    source.write_text(f"#define SR_LANES {LANES}\n#include \"lane_math.h\"\n" + lane_function("f_lanes", FUNCTION))
+    assert len(vectorised_loops(tmp_path, source)) == 1
+
+
+def test_constants_without_a_number_are_written_as_maths_macros(tmp_path):
+    f = ca.Function("c", [X], [ca.vertcat(X[0] + ca.inf, X[1] - ca.inf, X[2] * float("nan"))])
+    assert "= INFINITY;" in lane_function("c_lanes", f) and "= NAN;" in lane_function("c_lanes", f)
+    fn = lane_library(tmp_path, f, libm=True)
+    flag, (out,) = evaluate(fn, f, [np.ones((3, LANES))])
+    assert flag == 0 and np.isposinf(out[0]).all() and np.isneginf(out[1]).all() and np.isnan(out[2]).all()
+
+
 def test_unsupported_operations_and_sparse_arguments_are_refused():
     with pytest.raises(ValueError, match="lane code: g uses OP_TAN, which has no lane version"):
         lane_function("g_lanes", ca.Function("g", [X], [ca.tan(X[0])]))
+    with pytest.raises(ValueError, match="lane code: g2 uses OP_FMIN, which has no lane version"):
+        lane_function("g2_lanes", ca.Function("g2", [X], [ca.fmin(X[0], X[1])]))
     sparse = ca.SX(3, 1)
     sparse[1] = X[0]
     with pytest.raises(ValueError, match="output o0 of h is not dense"):

@@ -1,6 +1,7 @@
 """The native build (modelgen.compile): the hot units compiled for this CPU, nothing else; a
 portable build on request; a library from another CPU compiled again; and the same doubles
-either way, for a planar search and a spatial 6-joint PVM extension."""
+either way, for a planar search, a spatial 6-joint PVM extension and the 5-joint planar propagation
+(plain and in SIMD lanes)."""
 from __future__ import annotations
 
 import json
@@ -151,7 +152,7 @@ def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models,
 @pytest.mark.slow
 def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
     """The 5-joint model is where GCC 12 fused a multiply-add under -march=native without -mno-fma
-    (11 of 300 random propagations differed)."""
+    (11 of 300 random propagations differed); its lane propagation too."""
     from planner.search.extend import TorquePermutationExtender
 
     native = repository_models["servicer_planar_5dof"]
@@ -165,8 +166,8 @@ def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(reposito
     for kind, args in (("propagate", (x0, u, 0.3)), ("extend_pvm", (x0, seeds, gains))):
         want, got = (m.fn[kind].batch(*args) for m in (native, portable))
         want, got = (out if isinstance(out, tuple) else (out,) for out in (want, got))
-        assert all(np.array_equal(w, g) for w, g in zip(want, got)), kind
+        assert len(want) == len(got) and all(np.array_equal(w, g) for w, g in zip(want, got)), kind
     settings = SimpleNamespace(torque_permutation_level=1.0, dt=0.3)
-    lanes = [TorquePermutationExtender(m, settings, None, +1) for m in (native, portable)]   # no space: no choice
+    extenders = [TorquePermutationExtender(m, settings, None, +1) for m in (native, portable)]   # no space: no choice
     for node in x0[:40]:
-        assert np.array_equal(lanes[0].propagate(node), lanes[1].propagate(node))
+        assert np.array_equal(extenders[0].propagate(node), extenders[1].propagate(node))

@@ -53,8 +53,9 @@ def test_native_flags_change_no_result_and_name_known_units():
     assert not [f for f in NATIVE_FLAGS if f.startswith("-O") or "fast-math" in f or "fp-contract" in f]
     assert set(NATIVE_UNITS) <= {suffix for suffix, _ in OPT_GROUPS} | {"kernels"}
     assert "" in NATIVE_UNITS                                  # the search's own generated unit
-    # No fused multiply-adds: GCC 12's vectoriser emits them under -ffp-contract=off.
-    assert "-mno-fma" in NATIVE_FLAGS
+    # No fused multiply-adds: GCC 12's vectoriser emits them under -ffp-contract=off (FMA on AVX2,
+    # AVX512VL's own on AVX-512).
+    assert {"-mno-fma", "-mno-avx512f"} <= set(NATIVE_FLAGS)
 
 
 def test_unit_flags_change_no_value_and_name_known_units():

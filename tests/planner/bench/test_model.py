@@ -56,23 +56,23 @@ def test_the_robot_is_generated_and_compiled_in_a_temporary_folder_that_is_remov
 
 
 def test_every_function_of_the_model_gets_two_timings_in_microseconds(benchmark):
-    figures = benchmark[0]
-    assert list(figures) == [*load_model(ROBOT).fn, "propagate_lanes"]     # the last: scalar, then lanes
+    figures = benchmark[0].functions
+    assert list(figures) == list(load_model(ROBOT).fn)
     for kind, (single, batched) in figures.items():
         # In us: a call from Python through ctypes costs far more than 0.01 us on any machine (a figure in
         # seconds would be about 1e-6), and a batch of 3 carries that call's overhead over 3 items.
         assert 0.01 < single < 1e5 and 0.01 < batched < 1e5, (kind, single, batched)
 
 
-def test_the_printout_has_a_line_per_function_and_the_kernels_floor(benchmark):
-    figures, lines = benchmark[:2]
+def test_the_printout_has_a_line_per_function_the_kernels_floor_and_the_lane_costs(benchmark):
+    measured, lines = benchmark[:2]
+    figures = measured.functions
     assert lines[0].startswith("model cbk-pan-planar-3dof (3 joints), library ")
     assert lines[1].startswith("modelgen: generate ") and "load from cache" in lines[1]
     assert lines[2].endswith("(batch of 3)")
     rows = lines[3:-2]
-    kinds = list(figures)[:-1]
-    assert [row.split()[0] for row in rows] == kinds
-    for row, (single, batched) in zip(rows, (figures[k] for k in kinds)):
+    assert [row.split()[0] for row in rows] == list(figures)
+    for row, (single, batched) in zip(rows, figures.values()):
         assert math.isclose(float(row.split()[1]), single, abs_tol=0.005)
         assert math.isclose(float(row.split()[2]), batched, abs_tol=0.0005)
     floor = re.fullmatch(r"propagation kernel \(extend_pvm, batched\): ([\d.]+) us per extension; floor for one "
@@ -82,7 +82,7 @@ def test_the_printout_has_a_line_per_function_and_the_kernels_floor(benchmark):
     assert math.isclose(float(floor[2]), 2 * per_extension, abs_tol=0.0005)
     lanes = re.fullmatch(r"torque permutation, 27 propagations per extension: propagate batched ([\d.]+) us, "
                          r"in SIMD lanes ([\d.]+) us per propagation \(([\d.]+)x\)", lines[-1])
-    scalar, vector = figures["propagate_lanes"]
+    scalar, vector = measured.lanes
     assert lanes and math.isclose(float(lanes[1]), scalar, abs_tol=0.0005)
     assert math.isclose(float(lanes[2]), vector, abs_tol=0.0005)
     assert math.isclose(float(lanes[3]), scalar / vector, abs_tol=0.05)
