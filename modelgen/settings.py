@@ -7,8 +7,9 @@ GENERATOR_VERSION = "12"
 CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")
 KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kernels/)
 # The generated code in translation units compiled in parallel, each as much optimised as its
-# calls need (a CasADi unit per group of kinds, opt_group below, and a planar model's lane unit): a 10-link planar model's C took 54 s at -O2 in one unit (3 s at -O0), most of
-# it in functions that a plan calls a few thousand times (verification) or never (probes).
+# calls need (a CasADi unit per group of kinds, opt_group below, and a planar model's lane unit):
+# a 10-link planar model's C took 54 s at -O2 in one unit (3 s at -O0), most of it in functions
+# that a plan calls a few thousand times (verification) or never (probes).
 # The optimisation level changes no result: ISO C (-std=c99) contracts no multiply-adds at any
 # level, so every function computes the same doubles.
 OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothing call
