@@ -23,9 +23,9 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
-import multiprocessing
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -200,6 +200,14 @@ def _generate_in_child(robot_path: str, out: str, memory: int) -> None:
     generate(robot, out=Path(out))
 
 
+# The child is a fresh interpreter that imports only this module, not a multiprocessing child: a
+# "spawn" child imports the parent's __main__ again, so a user's script without an
+# `if __name__ == "__main__"` guard ran a second time in it, and its load_model waited for the
+# model lock its own parent held, for ever.
+_CHILD = ("import sys; from modelgen.build import _generate_in_child; "
+          "_generate_in_child(sys.argv[1], sys.argv[2], int(sys.argv[3]))")
+
+
 def _memory_budget() -> int:
     try:
         return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * GENERATION_MEMORY_FRACTION)
@@ -213,13 +221,15 @@ def _generate_isolated(robot: Robot, folder: Path) -> None:
     tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", suffix=".tmp", dir=folder.parent))
     tmp.chmod(0o755)        # mkdtemp makes it private; the model folder is shared
     memory = _memory_budget()
-    child = multiprocessing.get_context("spawn").Process(target=_generate_in_child,
-                                                          args=(str(robot.path), str(tmp), memory))
+    env = dict(os.environ)  # the child finds this modelgen first, wherever the parent found it
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(Path(__file__).resolve().parents[1]),
+                                                    env.get("PYTHONPATH", "")) if p)
+    child = None
     try:
-        child.start()
-        child.join()
-        if child.exitcode != 0:
-            raise BuildError(f"generating the model of {robot.path} failed (exit code {child.exitcode}; "
+        child = subprocess.Popen([sys.executable, "-c", _CHILD, str(robot.path), str(tmp), str(memory)], env=env)
+        code = child.wait()
+        if code != 0:
+            raise BuildError(f"generating the model of {robot.path} failed (exit code {code}; "
                              f"it may have run out of its {memory / 2 ** 30:.1f} GiB memory limit: a robot with "
                              f"fewer joints needs less)")
         if folder.exists():
@@ -230,12 +240,13 @@ def _generate_isolated(robot: Robot, folder: Path) -> None:
         else:
             os.rename(tmp, folder)
     except BaseException:
-        if child.is_alive():
+        if child is not None and child.poll() is None:
             child.terminate()
-            child.join(5)
-            if child.is_alive():
+            try:
+                child.wait(5)
+            except subprocess.TimeoutExpired:
                 child.kill()
-                child.join()
+                child.wait()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 

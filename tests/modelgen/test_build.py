@@ -100,6 +100,24 @@ def test_ctrl_c_stops_a_generation_promptly_and_leaves_no_model(tmp_path, stop):
                              and "zombie" not in Path(f"/proc/{c}/status").read_text().lower()], children
 
 
+def test_a_script_without_a_main_guard_builds_its_model_once(tmp_path):
+    """A user's script that loads a model at its top level (no ``if __name__ == "__main__"``): the
+    generation's child must not run the script again (a multiprocessing "spawn" child did, and its
+    load_model waited for the lock its parent held, for ever)."""
+    robot = write_robot(tmp_path, 1)
+    marks = tmp_path / "runs.txt"
+    script = tmp_path / "user_script.py"
+    script.write_text("from pathlib import Path\nfrom planner.model import load_model\n"
+                      f"with open({str(marks)!r}, 'a') as fh:\n    fh.write('run\\n')\n"
+                      f"model = load_model({str(robot)!r}, Path({str(tmp_path / 'generated')!r}))\n"
+                      "print('loaded', model.robot.name)\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=240,
+                          cwd=tmp_path, env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert proc.returncode == 0 and proc.stdout == "loaded test-1link\n", proc.stderr
+    assert marks.read_text() == "run\n"                  # the script ran once
+    assert "regenerating the model" in proc.stderr and "compiled in" in proc.stderr
+
+
 def _children(pid: int) -> list[int]:
     """The live child processes of ``pid`` (Linux /proc)."""
     try:
