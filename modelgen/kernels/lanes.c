@@ -17,30 +17,14 @@
 #if SR_HAS_LANES
 #define LN_Z (1 + 2 * SR_NJ)          /* the reduced state (Θ, q, dq) */
 
-/* out = base + scale * step, row by row (the RK4's intermediate states) */
+/* out = base + scale * step, row by row: the RK4's intermediate states, and its sum of stages
+   (acc + 2. * k as the generated RK4 adds them; acc + 1. * k is acc + k, the product exact). */
 static void ln_axpy(double (*out)[SR_LANES], double (*base)[SR_LANES], double scale,
                     double (*step)[SR_LANES]) {
   int k, l;
   for (k = 0; k < LN_Z; ++k) {
 #pragma omp simd
     for (l = 0; l < SR_LANES; ++l) out[k][l] = base[k][l] + scale * step[k][l];
-  }
-}
-
-/* acc = acc + 2. * k and acc = acc + k, as the generated RK4 adds its stages */
-static void ln_add_twice(double (*acc)[SR_LANES], double (*k)[SR_LANES]) {
-  int i, l;
-  for (i = 0; i < LN_Z; ++i) {
-#pragma omp simd
-    for (l = 0; l < SR_LANES; ++l) acc[i][l] = acc[i][l] + 2. * k[i][l];
-  }
-}
-
-static void ln_add(double (*acc)[SR_LANES], double (*k)[SR_LANES]) {
-  int i, l;
-  for (i = 0; i < LN_Z; ++i) {
-#pragma omp simd
-    for (l = 0; l < SR_LANES; ++l) acc[i][l] = acc[i][l] + k[i][l];
   }
 }
 
@@ -60,13 +44,13 @@ static int ln_propagate(const double* x0, double (*u)[SR_LANES], double dt, doub
     memcpy(acc, k1, sizeof acc);
     ln_axpy(zt, z, h2, k1);
     if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &k2[0][0])) return 1;
-    ln_add_twice(acc, k2);
+    ln_axpy(acc, acc, 2., k2);
     ln_axpy(zt, z, h2, k2);
     if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &kn[0][0])) return 1;
-    ln_add_twice(acc, kn);
+    ln_axpy(acc, acc, 2., kn);
     ln_axpy(zt, z, h, kn);
     if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &kn[0][0])) return 1;
-    ln_add(acc, kn);
+    ln_axpy(acc, acc, 1., kn);
     ln_axpy(z, z, h6, acc);
     /* A row's satellite rate is the next substep's k1[0]; the last row evaluates the rate. */
     if (s < SR_SUBSTEPS - 1) {

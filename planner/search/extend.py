@@ -34,8 +34,9 @@ class LanePropagator:
     permutation calls too.  Its sines are lane_math.h's, so its states differ from
     ``model.fn["propagate"]``'s by rounding (docs/design.md, "Torque permutation in SIMD lanes")."""
 
-    def __init__(self, model: Model):
-        self.fn = model.lib[f"{model.robot.c_name}_propagate_lanes"]
+    def __init__(self, model: Model, lib=None):
+        """``lib``: another build of the model's library (a ctypes.CDLL) to call instead of its own."""
+        self.fn = (lib or model.lib)[f"{model.robot.c_name}_propagate_lanes"]
         self.fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p]
         self.fn.restype = ctypes.c_int
         self.substeps = model.fn["propagate"].outputs[0][1]

@@ -3,28 +3,14 @@ libm's sines, to rounding with lane_math.h's; the same doubles from a scalar bui
 for a state whose angles are beyond lane_math.h's range; any number of torques."""
 from __future__ import annotations
 
-import ctypes
-
 import numpy as np
 import pytest
 from lane_build import build, vectorised_loops
 
 from modelgen.compile import KERNELS
+from planner.search.extend import LanePropagator
 
 ROBOTS = ("cbk_pan_planar_3dof", "servicer_planar_5dof")
-
-
-def bind(lib, c_name: str):
-    fn = lib[f"{c_name}_propagate_lanes"]
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p]
-    fn.restype = ctypes.c_int
-
-    def propagate(x0, u, dt):
-        x0, u = np.ascontiguousarray(x0, dtype=float), np.ascontiguousarray(u, dtype=float)
-        out = np.empty((len(u), 4, len(x0)))
-        assert fn(x0.ctypes.data, u.ctypes.data, len(u), dt, out.ctypes.data) == 0
-        return out
-    return propagate
 
 
 def generated(model, x0, u, dt):
@@ -49,14 +35,14 @@ def own_build(tmp, model, **kind):
     folder = model.library.parent.parent
     c = model.robot.c_name
     sources = [folder / f"{c}_lanes.c", folder / f"{c}.c", KERNELS / "lanes.c"]
-    return bind(build(tmp, f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}", sources, include=[folder], **kind),
-                c)
+    return LanePropagator(model, build(tmp, f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}", sources,
+                                       include=[folder], **kind))
 
 
 def test_the_models_lane_propagation_agrees_with_propagate_to_rounding(model):
     # The sines differ by an ulp at most; 16 right-hand sides amplify that, the 5-joint arm's
     # (random states up to 1.5 rad/s) to 1e-12 relative (measured), the 3-joint arm's to 1e-15.
-    lanes = bind(model.lib, model.robot.c_name)
+    lanes = LanePropagator(model)
     for x0, u, dt in cases(model, 1):
         want = generated(model, x0, u, dt)
         assert np.all(np.abs(lanes(x0, u, dt) - want) <= 1e-11 * (1 + np.abs(want)))
@@ -69,13 +55,13 @@ def test_with_libms_sines_it_is_propagate_bit_for_bit(model, tmp_path):
 
 
 def test_a_scalar_build_computes_the_same_doubles(model, tmp_path):
-    scalar, vector = own_build(tmp_path, model, vector=False), bind(model.lib, model.robot.c_name)
+    scalar, vector = own_build(tmp_path, model, vector=False), LanePropagator(model)
     for x0, u, dt in cases(model, 3, count=20):
         assert np.array_equal(scalar(x0, u, dt), vector(x0, u, dt))
 
 
 def test_angles_beyond_the_lane_range_get_propagates_answer(model):
-    lanes = bind(model.lib, model.robot.c_name)
+    lanes = LanePropagator(model)
     x0, u, dt = next(cases(model, 4))
     x0[model.n] = 3e5                                # the last joint angle: beyond at the first sine
     assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
@@ -96,7 +82,7 @@ def test_the_committed_lane_units_are_vectorised(model, tmp_path):
 
 
 def test_any_number_of_torques_gives_each_its_own_propagation(model):
-    lanes = bind(model.lib, model.robot.c_name)
+    lanes = LanePropagator(model)
     x0, u, dt = next(cases(model, 5, torques=11))
     full = lanes(x0, u, dt)
     for count in (1, 3, 4, 5, 8):
@@ -118,6 +104,6 @@ def test_a_model_without_the_lane_unit_propagates_torque_by_torque(robot_files, 
     model = load_model(robot_files[1], tmp_path, log=lambda m: None)
     folder = model.library.parent.parent
     assert not list(folder.glob("*_lanes.c")) and "#define SR_HAS_LANES 0" in (folder / "model_config.h").read_text()
-    lanes = bind(model.lib, model.robot.c_name)
+    lanes = LanePropagator(model)
     for x0, u, dt in cases(model, 6, count=10, torques=3):
         assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
