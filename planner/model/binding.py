@@ -223,6 +223,11 @@ class Model:
     def node_size(self) -> int:
         return 2 + 2 * self.robot.n
 
+    @property
+    def substeps(self) -> int:
+        """States per propagation (the rows of propagate's output, one per RK4 substep)."""
+        return self.fn["propagate"].outputs[0][1]
+
     # The methods below mirror the generated functions; each takes single or batched arguments.
     def sat_rate_map(self, q):
         return self.fn["sat_rate_map"](q)

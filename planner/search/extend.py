@@ -39,7 +39,7 @@ class LanePropagator:
         self.fn = (lib or model.lib)[f"{model.robot.c_name}_propagate_lanes"]
         self.fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p]
         self.fn.restype = ctypes.c_int
-        self.substeps = model.fn["propagate"].outputs[0][1]
+        self.substeps = model.substeps
         self.n, self.node_size = model.n, model.node_size
 
     def __call__(self, node: np.ndarray, torques: np.ndarray, dt: float) -> np.ndarray:

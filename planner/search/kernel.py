@@ -193,7 +193,7 @@ def solve_shooting(model: Model, x0: np.ndarray, target: np.ndarray, *, scale: n
     fn = model.lib[f"{model.robot.c_name}_shoot"]
     fn.argtypes = [_p, _p, _p, _p, _ll, _ll, _dbl, _p, _p, _p]
     fn.restype = ctypes.c_int
-    substeps = model.fn["propagate"].outputs[0][1]
+    substeps = model.substeps
     args = [np.ascontiguousarray(a, dtype=float) for a in (x0, target, scale)]
     umax = np.array([link.max_torque for link in model.robot.links], dtype=float)
     torques, states, residual = np.zeros((steps, n)), np.zeros((steps * substeps, dim)), np.zeros(1)

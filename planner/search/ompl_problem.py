@@ -115,7 +115,7 @@ class ControlProblem:
         self.n, self.dim, self.com = model.n, model.node_size, context.com
         self.step, self.resolution = float(s.dt), float(s.edge_resolution)
         self.propagate_fn, self.tip_pose = model.fn["propagate"], model.fn["tip_pose"]
-        self.substeps = self.propagate_fn.outputs[0][1]
+        self.substeps = model.substeps
         self.checker = context.search_checker.bound(context.com)
         self.box = StateSpace.for_scenario(sc)
         robot = sc.robot

@@ -27,5 +27,5 @@ def search_start(model: Model, scenario: Scenario, iterations: int | None):
     s = scenario.settings
     iterations = s.iterations if iterations is None else iterations
     start = np.r_[scenario.start.sat_angle, scenario.start.joints, np.zeros(model.n + 1)]
-    substeps = model.fn["propagate"].outputs[0][1]
+    substeps = model.substeps
     return iterations, StateSpace.for_scenario(scenario), start, substeps

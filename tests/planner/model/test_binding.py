@@ -226,3 +226,9 @@ def test_threads_calling_one_function_get_their_own_results(model):
     for slot in results:
         for i, r in slot:
             np.testing.assert_allclose(r, expected[i], rtol=1e-13)
+
+
+def test_substeps_are_the_rows_of_a_propagation(model):
+    from modelgen.settings import RK4_SUBSTEPS
+    states = model.propagate(np.zeros(model.node_size), np.zeros(model.n), 0.3)
+    assert model.substeps == RK4_SUBSTEPS == states.shape[0]
