@@ -61,6 +61,50 @@ static int seg_seg(const double* a, const double* b, const double* c, const doub
   return 0;
 }
 
+/* Euclidean distances, for shapes already known to be disjoint (the closest pair of two disjoint
+   convex polygons in the plane has a vertex of one of them): point to segment, point to
+   rectangle, segment to segment, segment to rectangle, rectangle to rectangle. */
+static double dist_point_seg(const double* p, const double* a, const double* b) {
+  double abx = b[0] - a[0], aby = b[1] - a[1], den = abx * abx + aby * aby, t = 0.0;
+  if (den > 0) t = fmin(1.0, fmax(0.0, ((p[0] - a[0]) * abx + (p[1] - a[1]) * aby) / den));
+  return hypot(p[0] - (a[0] + t * abx), p[1] - (a[1] + t * aby));
+}
+
+static double dist_point_box(const double* p, const double* c, double co, double si, double hx, double hy) {
+  double x = co * (p[0] - c[0]) + si * (p[1] - c[1]), y = -si * (p[0] - c[0]) + co * (p[1] - c[1]);
+  return hypot(fmax(fabs(x) - hx, 0.0), fmax(fabs(y) - hy, 0.0));
+}
+
+static void box_corner(double* out, const double* c, double co, double si, double hx, double hy, int k) {
+  double x = (k == 0 || k == 3) ? hx : -hx, y = k < 2 ? hy : -hy;
+  out[0] = c[0] + co * x - si * y;
+  out[1] = c[1] + si * x + co * y;
+}
+
+static double dist_seg_seg(const double* a, const double* b, const double* c, const double* d) {
+  return fmin(fmin(dist_point_seg(a, c, d), dist_point_seg(b, c, d)),
+              fmin(dist_point_seg(c, a, b), dist_point_seg(d, a, b)));
+}
+
+static double dist_seg_box(const double* a, const double* b, const double* c, double co, double si,
+                           double hx, double hy) {
+  double d = fmin(dist_point_box(a, c, co, si, hx, hy), dist_point_box(b, c, co, si, hx, hy)), v[2];
+  int k;
+  for (k = 0; k < 4; ++k) { box_corner(v, c, co, si, hx, hy, k); d = fmin(d, dist_point_seg(v, a, b)); }
+  return d;
+}
+
+static double dist_box_box(const double* c1, double co1, double si1, double hx1, double hy1,
+                           const double* c2, double co2, double si2, double hx2, double hy2) {
+  double d = INFINITY, v[2];
+  int k;
+  for (k = 0; k < 4; ++k) {
+    box_corner(v, c1, co1, si1, hx1, hy1, k); d = fmin(d, dist_point_box(v, c2, co2, si2, hx2, hy2));
+    box_corner(v, c2, co2, si2, hx2, hy2, k); d = fmin(d, dist_point_box(v, c1, co1, si1, hx1, hy1));
+  }
+  return d;
+}
+
 /* For each of n configurations cfg[k] = (sat_angle, q_1..q_NJ): out[k] = 1 if valid, else 0.
    limits: (lo_1, hi_1, ..., lo_NJ, hi_NJ); obstacles: n_obst rows (cx, cy, cos, sin, hx, hy),
    already inflated; sat_half: the satellite box's half extents. */
@@ -95,5 +139,49 @@ SR_EXPORT int SR_FN(valid_configurations)(
     }
     out[k] = ok ? 1.0 : 0.0;
   }
+  return 0;
+}
+
+/* One configuration's validity and clearances, for certifying it after a rotation of the whole
+   system about its CoM (a change of Θ alone, with the CoM fixed, is exactly that): out[0] = 1 if
+   valid, else 0; and, if valid, out[1] the least distance of the links and the satellite box to
+   the inflated obstacles, out[2] the least distance between the bodies that are checked against
+   each other (non-adjacent links, links 2..NJ and the satellite box: a rotation keeps it),
+   out[3] the largest distance from the CoM of a joint, the tip or a satellite corner (no point of
+   the bodies is farther: a rotation by d moves each by at most out[3] |d|).  Infinite distances
+   where there is no such pair. */
+SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* com, const double* limits,
+                                             const double* obstacles, casadi_int n_obst, const double* sat_half,
+                                             double* out) {
+  casadi_real pts[2 * NP], w[SR_SZ(joint_positions, W)];
+  casadi_int iw[SR_SZ(joint_positions, IW)];
+  const casadi_real* arg[SR_MAX(SR_SZ(joint_positions, ARG), 3)];
+  casadi_real* res[SR_SZ(joint_positions, RES)];
+  double p[NP][2], valid, co, si, obst = INFINITY, self = INFINITY, radius = 0.0, v[2];
+  casadi_int i, j, m;
+  if (SR_FN(valid_configurations)(1, cfg, com, limits, obstacles, n_obst, sat_half, &valid)) return 1;
+  out[0] = valid;
+  out[1] = out[2] = out[3] = NAN;
+  if (valid < 0.5) return 0;
+  for (i = 0; i < SR_MAX(SR_SZ(joint_positions, ARG), 3); ++i) arg[i] = 0;
+  for (i = 0; i < SR_SZ(joint_positions, RES); ++i) res[i] = 0;
+  arg[0] = cfg; arg[1] = cfg + 1; arg[2] = com; res[0] = pts;
+  if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
+  for (i = 0; i < NP; ++i) { p[i][0] = pts[i]; p[i][1] = pts[i + NP]; }
+  co = cos(cfg[0]); si = sin(cfg[0]);
+  for (m = 0; m < n_obst; ++m) {
+    const double* o = obstacles + 6 * m;
+    for (i = 1; i <= NJ; ++i) obst = fmin(obst, dist_seg_box(p[i], p[i + 1], o, o[2], o[3], o[4], o[5]));
+    obst = fmin(obst, dist_box_box(p[0], co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5]));
+  }
+  for (i = 2; i <= NJ; ++i) self = fmin(self, dist_seg_box(p[i], p[i + 1], p[0], co, si, sat_half[0], sat_half[1]));
+  for (i = 1; i <= NJ; ++i)
+    for (j = i + 2; j <= NJ; ++j) self = fmin(self, dist_seg_seg(p[i], p[i + 1], p[j], p[j + 1]));
+  for (i = 1; i < NP; ++i) radius = fmax(radius, hypot(p[i][0] - com[0], p[i][1] - com[1]));
+  for (i = 0; i < 4; ++i) {
+    box_corner(v, p[0], co, si, sat_half[0], sat_half[1], (int)i);
+    radius = fmax(radius, hypot(v[0] - com[0], v[1] - com[1]));
+  }
+  out[1] = obst; out[2] = self; out[3] = radius;
   return 0;
 }

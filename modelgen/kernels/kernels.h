@@ -16,6 +16,12 @@ SR_EXPORT int SR_FN(valid_configurations)(casadi_int n, const double* cfg, const
                                           const double* limits, const double* obstacles, casadi_int n_obst,
                                           const double* sat_half, double* out);
 
+/* collision.c: one configuration's validity, obstacle clearance, clearance between the bodies
+   checked against each other, and the largest distance of a body point from the CoM (out[0..3]). */
+SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* com, const double* limits,
+                                             const double* obstacles, casadi_int n_obst, const double* sat_half,
+                                             double* out);
+
 /* shoot.c: torques of `steps` propagations from x0 that bring (θ, θ̇) to target's (birrt-shoot). */
 SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double* scale, const double* umax,
                            long long steps, long long iterations, double dt, double* u, double* states,

@@ -22,6 +22,9 @@
 #define NJ SR_NJ
 #define NC (NJ + 1)                 /* configuration (Θ, θ) */
 #define PP_MAXSUB 32                /* most interpolations between consecutive configurations */
+/* m: the clearance a certificate must keep after the rotation it allows; far above the checks'
+   touching tolerance (1e-12 m) and the rounding of the rotated positions (about 1e-15 m). */
+#define PP_CERT_MARGIN 1e-6
 
 #define PP_W SR_MAX(SR_SZ(sat_angle_increment, W), SR_SZ(tip_pose, W))
 #define PP_IW SR_MAX(SR_SZ(sat_angle_increment, IW), SR_SZ(tip_pose, IW))
@@ -45,10 +48,19 @@ typedef struct {                    /* mirrored by planner/path/postprocess_kern
   long long window, sweeps, stride;
 } pp_shortcut;
 
-/* sizeof of the structs the binding mirrors. */
+typedef struct {                    /* what the last check of a stretch certifies (valid_turned) */
+  double joints[2 * NJ];            /* the joints of the segment's two points (of a point: the first NJ) */
+  double sat, step;                 /* Θ at its start and its Θ step */
+  double clear;                     /* least obstacle clearance of its configurations; -1: certifies nothing */
+  double radius;                    /* largest distance of one of their body points from the CoM */
+  long long m;                      /* its interpolations (0: a point) */
+} pp_certificate;
+
+/* sizeof of the structs the binding mirrors (and of the certificate, which it allocates). */
 SR_EXPORT void SR_FN(postprocess_struct_sizes)(long long* sizes) {
   sizes[0] = (long long)sizeof(pp_checker);
   sizes[1] = (long long)sizeof(pp_shortcut);
+  sizes[2] = (long long)sizeof(pp_certificate);
 }
 
 /* NumPy's pairwise summation (numpy/_core/src/umath/loops_utils.h.src), of n numbers a[k * stride]. */
@@ -101,27 +113,78 @@ static int pp_subdivisions(const pp_checker* P, const double* sat, const double*
   double largest = 0.0, m;
   long long k;
   int c;
+  /* v > largest ? v : largest is fmax(largest, v) here (largest is never NaN), without its call. */
   for (k = a; k + 1 < b; ++k) {
-    largest = fmax(largest, fabs(sat[k + 1] - sat[k]));
-    for (c = 0; c < NJ; ++c) largest = fmax(largest, fabs(q[(k + 1) * NJ + c] - q[k * NJ + c]));
+    double v = fabs(sat[k + 1] - sat[k]);
+    largest = v > largest ? v : largest;
+    for (c = 0; c < NJ; ++c) {
+      v = fabs(q[(k + 1) * NJ + c] - q[k * NJ + c]);
+      largest = v > largest ? v : largest;
+    }
   }
   m = ceil(largest / P->resolution);
   return m < 1 ? 1 : (m > PP_MAXSUB ? PP_MAXSUB : (int)m);
 }
 
+/* The turned rest of the path in the shortcut.  An accepted move turns every later point by the
+   same satellite angle d; with the CoM fixed, a change of Θ alone rotates the whole system about
+   the CoM, which keeps the joint limits and the distances between the robot's own bodies and
+   moves every body point by at most radius |d|.  So a stretch (a point, or a segment's m
+   interpolations) whose joints are those of a stretch checked before, and whose Θ at the start
+   and Θ step differ from that one's by s and t, is valid if that one was, with its bodies
+   farther apart than the margin everywhere and clear of the obstacles by more than
+   radius (|s| + |t|) + margin (each interpolation turned by at most |s| + |t|): the check would
+   say so too.  Else its configurations are checked (the point (sat, qa) if m = 0, else
+   (sat, qa) + j / m (step, qb - qa), j = 1..m, as pp_valid_path computes them) with their
+   clearances, and C certifies them for the next time.  1 valid, 0 not, -1 a generated function
+   failed. */
+SR_EXPORT int SR_FN(valid_turned)(const pp_checker* P, pp_certificate* C, double sat, double step,
+                                  const double* qa, const double* qb, long long m) {
+  double cfg[NC], d[NJ], out[4], clear = INFINITY, radius = 0.0;
+  int c, j, same = C->clear > 0 && C->m == m;
+  for (c = 0; c < NJ && same; ++c) same = qa[c] == C->joints[c] && (m == 0 || qb[c] == C->joints[NJ + c]);
+  if (same && C->clear - C->radius * (fabs(sat - C->sat) + fabs(step - C->step)) > PP_CERT_MARGIN) return 1;
+  C->clear = -1.0;
+  for (c = 0; c < NJ; ++c) d[c] = qb[c] - qa[c];
+  for (j = m ? 1 : 0; j <= m; ++j) {
+    if (m) {
+      double f = (double)j / m;
+      cfg[0] = sat + f * step;
+      for (c = 0; c < NJ; ++c) cfg[1 + c] = qa[c] + f * d[c];
+    } else {
+      pp_config(cfg, sat, qa);
+    }
+    if (SR_FN(configuration_clearance)(cfg, P->com, P->limits, P->obstacles, P->n_obst, P->sat_half, out))
+      return -1;
+    if (out[0] < 0.5) return 0;
+    clear = out[2] > PP_CERT_MARGIN && clear > 0 ? fmin(clear, out[1]) : -1.0;
+    radius = fmax(radius, out[3]);
+  }
+  for (c = 0; c < NJ; ++c) { C->joints[c] = qa[c]; C->joints[NJ + c] = qb[c]; }
+  C->sat = sat; C->step = step; C->m = m; C->radius = radius; C->clear = clear;
+  return 1;
+}
+
 /* A whole path rows[a..b): its first configuration, then every segment's m interpolations
-   (j / m, j = 1..m) at the stretch's own subdivision m (EdgeValidator.valid_path).
+   (j / m, j = 1..m) at the stretch's own subdivision m (EdgeValidator.valid_path).  With cert
+   (2 K: per point, then per segment), each through valid_turned: the same answer.
    1 valid, 0 not, -1 a generated function failed. */
-static int pp_valid_path(const pp_checker* P, const double* sat, const double* q, long long a, long long b) {
+static int pp_valid_path(const pp_checker* P, const double* sat, const double* q, long long a, long long b,
+                         pp_certificate* cert, long long K) {
   double cfg[NC], d[NC];
   long long k;
   int m, j, c, ok;
   pp_config(cfg, sat[a], q + a * NJ);
-  if ((ok = pp_valid(P, cfg)) != 1) return ok;
+  ok = cert ? SR_FN(valid_turned)(P, cert + a, sat[a], 0.0, q + a * NJ, q + a * NJ, 0) : pp_valid(P, cfg);
+  if (ok != 1) return ok;
   if (b - a < 2) return 1;
   m = pp_subdivisions(P, sat, q, a, b);
   for (k = a; k + 1 < b; ++k) {
     d[0] = sat[k + 1] - sat[k];
+    if (cert) {
+      if ((ok = SR_FN(valid_turned)(P, cert + K + k, sat[k], d[0], q + k * NJ, q + (k + 1) * NJ, m)) != 1) return ok;
+      continue;
+    }
     for (c = 0; c < NJ; ++c) d[1 + c] = q[(k + 1) * NJ + c] - q[k * NJ + c];
     for (j = 1; j <= m; ++j) {
       double f = (double)j / m;
@@ -172,11 +235,12 @@ static int pp_increments(const double* q, long long a, long long count, double* 
    sweeps in one call.  q (K x NJ) and sat (K, Θ integrated along q) are updated in place; cand
    (K x NJ) and sat_new (K) are scratch; inc_cache holds one window's increments per window start
    ((K / stride + 1) x window) and stamps (K + K / stride + 1 entries) the trial at which each
-   point last moved and each cached window was computed.  counts: accepted moves, trials,
-   windows whose increments were reused.  Returns 0, or 1 if a generated function failed. */
+   point last moved and each cached window was computed; cert (2 K) the certificates of the
+   turned rest's points and segments (valid_turned).  counts: accepted moves, trials, windows
+   whose increments were reused.  Returns 0, or 1 if a generated function failed. */
 SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long long K, double* q, double* sat,
                               double* cand, double* sat_new, double* inc_cache, long long* stamps,
-                              long long* counts) {
+                              pp_certificate* cert, long long* counts) {
   long long z = S->window, stride = S->stride > 1 ? S->stride : 1, sweep, i, k, trial = 0;
   long long* moved_at = stamps;             /* K: trial of each point's last move (0: never) */
   long long* cached_at = stamps + K;        /* per window start: trial of its cached increments */
@@ -184,6 +248,7 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
   if (z < 2 || K <= z) return 0;
   for (k = 0; k < K; ++k) moved_at[k] = 0;
   for (k = 0; k <= K / stride; ++k) cached_at[k] = -1;
+  for (k = 0; k < 2 * K; ++k) cert[k].clear = -1.0;              /* nothing certified yet */
   memcpy(cand, q, (size_t)(K * NJ) * sizeof(double));
   for (sweep = 0; sweep < S->sweeps; ++sweep) {
     long long changed = 0;
@@ -232,8 +297,8 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
         /* The moved window first (where most moves fail), then the turned rest of the path. */
         for (k = 0; k <= i; ++k) sat_new[k] = sat[k];
         for (k = j + 1; k < K; ++k) sat_new[k] = sat[k] + delta;
-        ok = pp_valid_path(P, sat_new, cand, i, j + 1);
-        if (ok == 1 && K - j > 1) ok = pp_valid_path(P, sat_new, cand, j, K);
+        ok = pp_valid_path(P, sat_new, cand, i, j + 1, 0, K);
+        if (ok == 1 && K - j > 1) ok = pp_valid_path(P, sat_new, cand, j, K, cert, K);
         if (ok < 0) return 1;
       }
       if (ok) {

@@ -53,15 +53,17 @@ def has_postprocess_kernel(model: Model) -> bool:
     return _function(model, "shortcut") is not None
 
 
-def _check_layout(model: Model) -> None:
+def _check_layout(model: Model) -> int:
+    """Check the structs the binding mirrors; return the size of the kernel's certificate (bytes)."""
     fn = _function(model, "postprocess_struct_sizes")
     fn.argtypes, fn.restype = [_p], None
-    sizes = (_ll * 2)()
+    sizes = (_ll * 3)()
     fn(sizes)
     for struct, size in zip((_Checker, _Shortcut), sizes):
         if ctypes.sizeof(struct) != size:
             raise RuntimeError(f"{model.library}: the post-processing kernel's {struct.__name__} has {size} bytes, "
                                f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
+    return int(sizes[2])
 
 
 def _checker_struct(validator: EdgeValidator) -> tuple[_Checker, list[np.ndarray]]:
@@ -82,9 +84,9 @@ def shortcut_compiled(model: Model, validator: EdgeValidator, points: np.ndarray
     """:func:`planner.path.smooth.shortcut` with the acceptance test of
     :func:`planner.path.postprocess.shortcut_path_reference`, in one compiled call: the path and
     the number of accepted moves.  ``sat`` is Θ integrated along ``points``."""
-    _check_layout(model)
+    certificate_bytes = _check_layout(model)
     fn = _function(model, "shortcut")
-    fn.argtypes = [_p] * 2 + [_ll] + [_p] * 7
+    fn.argtypes = [_p] * 2 + [_ll] + [_p] * 8
     fn.restype = ctypes.c_int
     q = np.array(points, dtype=float, order="C")
     K, n = q.shape
@@ -101,9 +103,10 @@ def shortcut_compiled(model: Model, validator: EdgeValidator, points: np.ndarray
     cand, sat_new = np.empty_like(q), np.empty(K)
     cache = np.empty(slots * max(1, int(window)))
     stamps = np.empty(K + slots, dtype=np.int64)
+    certificates = np.empty(2 * K * certificate_bytes, dtype=np.uint8)   # per point, then per segment
     counts = np.zeros(3, dtype=np.int64)
     if fn(ctypes.byref(checker), ctypes.byref(params), K, _addr(q), _addr(sat), _addr(cand), _addr(sat_new),
-          _addr(cache), _addr(stamps), _addr(counts)):
+          _addr(cache), _addr(stamps), _addr(certificates), _addr(counts)):
         raise RuntimeError("a generated function failed inside the shortcut kernel")
     del keep
     return q, int(counts[0])

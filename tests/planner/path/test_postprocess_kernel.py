@@ -4,6 +4,7 @@ searches they must make the same decisions, trial for trial, hence the same poin
 the shortcutting, and the corner rounding of its result."""
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from planner.context import PlanningContext
 from planner.model import load_model
 from planner.path.connect import choose_connection
 from planner.path.postprocess import resample_collision_free, round_path_corners, shortcut_path, shortcut_path_reference
-from planner.path.postprocess_kernel import has_postprocess_kernel
+from planner.path.postprocess_kernel import _check_layout, _checker_struct, has_postprocess_kernel
 from planner.path.smooth import cosine_resample
 from planner.scenario import load_scenario, with_settings
 from planner.search.pep import find_peps
@@ -72,3 +73,103 @@ def test_shortcut_kernel_on_a_densified_path_with_a_wider_window_and_stride():
 def test_shortcut_kernel_makes_the_reference_decisions_for_every_planner(name, planner, seed):
     ctx, raw = _raw_path(name, seed, iterations=10000, planner=planner)
     _same_shortcut(ctx, resample_collision_free(ctx, raw, ctx.settings.smooth_points))
+
+
+class _Turned:
+    """``<robot>_valid_turned`` on one certificate: is a stretch (a point, m = 0, or a segment's m
+    interpolations) valid, by the certificate of its last check or by checking it."""
+
+    def __init__(self, ctx):
+        self.model, self.validator = ctx.model, ctx.smoothing_validator
+        size = _check_layout(self.model)
+        n = self.model.n
+        assert size == 8 * (2 * n + 5)
+        self.fn = self.model.lib[f"{self.model.robot.c_name}_valid_turned"]
+        self.fn.argtypes = [ctypes.c_void_p] * 2 + [ctypes.c_double] * 2 + [ctypes.c_void_p] * 2 + [ctypes.c_longlong]
+        self.fn.restype = ctypes.c_int
+        self.checker, self.keep = _checker_struct(self.validator)
+        self.cert = np.zeros(2 * n + 5)
+        self.cert[2 * n + 2] = -1.0                                 # clear: nothing certified
+        self.n = n
+
+    @property
+    def certified_sat(self) -> float:
+        return float(self.cert[2 * self.n])
+
+    def __call__(self, sat, step, qa, qb, m) -> int:
+        qa, qb = np.ascontiguousarray(qa, dtype=float), np.ascontiguousarray(qb, dtype=float)
+        return self.fn(ctypes.addressof(self.checker), self.cert.ctypes.data, float(sat), float(step),
+                       qa.ctypes.data, qb.ctypes.data, int(m))
+
+    def checked(self, sat, step, qa, qb, m) -> bool:
+        """The plain answer: every configuration of the stretch, computed as the kernel does."""
+        if m == 0:
+            configs = np.concatenate([[sat], qa])[None]
+        else:
+            f = np.arange(1, m + 1) / m
+            configs = np.column_stack([sat + f * step, qa + f[:, None] * (np.asarray(qb) - qa)])
+        return bool(self.validator.checker.valid_config_rows(self.model, configs, self.validator.com).all())
+
+
+def _valid_point(ctx, rng):
+    lo, hi = ctx.reference.joint_lower, ctx.reference.joint_upper
+    while True:
+        q = rng.uniform(lo, hi)
+        if ctx.smoothing_validator.checker.valid_config_rows(ctx.model, np.concatenate([[ctx.sat0], q])[None],
+                                                             ctx.smoothing_validator.com)[0]:
+            return q
+
+
+def test_a_certificate_serves_only_the_same_joints_turned_within_its_clearance():
+    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml")
+    ctx = PlanningContext.build(sc, load_model(sc.robot.path))
+    turned, rng, sat = _Turned(ctx), np.random.default_rng(3), ctx.sat0
+    turns = np.linspace(0.0, 2 * np.pi, 4001)[1:]
+    while True:        # joints that some turn of Θ brings into collision
+        q = _valid_point(ctx, rng)
+        colliding = [d for d in turns if not turned.checked(sat + d, 0.0, q, q, 0)]
+        if colliding:
+            break
+    assert turned(sat, 0.0, q, q, 0) == 1 and turned.certified_sat == sat        # checked, then certified
+    assert turned(sat + 1e-7, 0.0, q, q, 0) == 1 and turned.certified_sat == sat   # served by the certificate
+    # Other joints are checked, not certified: a colliding configuration is refused.
+    lo, hi = ctx.reference.joint_lower, ctx.reference.joint_upper
+    bad = next(c for c in rng.uniform(lo, hi, (500, ctx.model.n)) if not turned.checked(sat, 0.0, c, c, 0))
+    turned(sat, 0.0, q, q, 0)
+    assert turned(sat, 0.0, bad, bad, 0) == 0
+    # The same joints turned until they collide: refused, whatever the certificate said before.
+    turned(sat, 0.0, q, q, 0)
+    assert turned(sat + colliding[0], 0.0, q, q, 0) == 0
+
+
+def test_certified_answers_are_the_checks_on_turned_segments():
+    """Stretches near the obstacles, each turned again and again by small angles (as the shortcut's
+    rest is), now and then given another Θ step, other end joints or another subdivision: every
+    answer equals the plain check."""
+    sc = load_scenario(ROOT / "params" / "scenarios" / "scenario_b.toml")
+    ctx = PlanningContext.build(sc, load_model(sc.robot.path))
+    turned, rng = _Turned(ctx), np.random.default_rng(4)
+    served = answers = invalid = 0
+    for _ in range(80):
+        qa = _valid_point(ctx, rng)
+        qb = qa + rng.normal(0.0, 0.05, ctx.model.n)
+        m = int(rng.integers(0, 4))
+        sat, step = ctx.sat0, float(rng.normal(0.0, 0.01))
+        for _ in range(30):
+            change = rng.uniform()
+            if change < 0.1:
+                step = float(rng.normal(0.0, 0.3))
+            elif change < 0.2:
+                qb = qa + rng.normal(0.0, 0.3, ctx.model.n)
+            elif change < 0.3:
+                m = int(rng.integers(0, 4))
+            else:
+                sat += float(rng.normal(0.0, 0.004))
+            b = qb if m else qa
+            before = turned.certified_sat
+            got = turned(sat, step, qa, b, m)
+            assert got == turned.checked(sat, step, qa, b, m)
+            served += got == 1 and turned.certified_sat == before
+            invalid += got == 0
+            answers += 1
+    assert served > answers / 5 and invalid > 50
