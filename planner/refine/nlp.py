@@ -9,9 +9,10 @@ evaluate (MX: ~30 ms per Hessian) than the solve itself.  The objective is a qua
 ½ (x − x_ref)ᵀ H (x − x_ref).
 
 A block may also bring compiled functions of its residual and derivatives (the model's
-satellite-angle block, :mod:`modelgen.nlp_blocks`): they are evaluated over all its instances in
-one call of the model's batch wrapper (a CasADi callback), instead of CasADi's virtual machine
-instance by instance; they compute the same doubles as the SX functions they were generated from.
+satellite-angle block, :mod:`modelgen.nlp_blocks`), loaded from the model's library as CasADi
+external functions and mapped over its instances: evaluated in compiled code instead of CasADi's
+virtual machine, with no Python in the loop; they compute the same doubles as the SX functions
+they were generated from.
 """
 from __future__ import annotations
 
@@ -32,35 +33,8 @@ class Block:
     par: np.ndarray           # (N, npar) parameters per instance
     curvature: bool = True    # False: its constraints' curvature is left out of the Lagrangian's Hessian
                               # (nearly linear constraints whose second derivatives cost more than they help)
-    compiled: tuple | None = None   # (residual, Jacobian, Hessian) CompiledFunctions of z (and l), no parameters
+    compiled: tuple | None = None   # (residual, Jacobian, Hessian) compiled casadi.Functions of z (and l), no parameters
     derivatives: BlockDerivatives | None = None     # of fn, if the caller keeps them from one solve to the next
-
-
-class _BatchCallback(ca.Callback):
-    """An MX node that evaluates a compiled function for N instances in one batch call: inputs
-    (rows_i x N) matrices, column j the j-th instance; output (size x N)."""
-
-    def __init__(self, name: str, compiled, in_rows, n_items: int):
-        ca.Callback.__init__(self)
-        self._compiled, self._in_rows, self._n = compiled, list(in_rows), n_items
-        self._out_rows = compiled.outputs[0][1] * compiled.outputs[0][2]
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return len(self._in_rows)
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._in_rows[i], self._n)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(self._out_rows, self._n)
-
-    def eval(self, args):
-        values = self._compiled.batch(*[np.asarray(a).T for a in args])
-        return [ca.DM(np.asarray(values, dtype=float).reshape(self._n, self._out_rows).T)]
 
 
 def sparsity_from_triplets(nrow, ncol, rows, cols):
@@ -91,7 +65,6 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
     m_total = sum(b.fn.size1_out(0) * len(b.idx) for b in blocks)
     lam_g = ca.MX.sym("lam_g", m_total)
     g_parts, g_fast, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], [], []
-    callbacks = []          # CasADi keeps no reference to a callback's Python object
     row0 = 0
     for b in blocks:
         fn, N, nz = b.fn, len(b.idx), b.idx.shape[1]
@@ -106,9 +79,7 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
         # that jac_g must also return is the compiled residual where there is one (the cheaper).
         g_sym = fn.map(N)(Z, Pm)
         if b.compiled is not None:
-            residual, jacobian, hessian = (_BatchCallback(f"block{len(callbacks) + i}", c, rows, N)
-                                           for i, (c, rows) in enumerate(zip(b.compiled, ([nz], [nz], [nz, m]))))
-            callbacks += [residual, jacobian, hessian]
+            residual, jacobian, hessian = (f.map(N) for f in b.compiled)
             g_vals, jac_vals = residual(Z), jacobian(Z)
             hess_vals = hessian(Z, L) if hr else None
         else:
@@ -144,5 +115,4 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
            "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g], [H],
                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
     solver = ca.nlpsol("refine", "ipopt", {"x": x, "f": f, "g": g}, {**opts, **fns})
-    solver.callbacks = callbacks                           # alive as long as the solver
     return solver, m_total

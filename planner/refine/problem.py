@@ -132,13 +132,31 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
     return ca.DM(sp, np.tile(A[r, c], n)[order])
 
 
+def _compiled_block(model):
+    """The model's compiled satellite-angle residual and derivatives as CasADi external functions
+    of its library, or None: a model without them, or a library on disk that no longer computes
+    what the loaded model does (rebuilt since it was loaded; CasADi opens the file anew)."""
+    if not all(k in model.fn for k in REFINE_KINDS):
+        return None
+    try:
+        fns = tuple(ca.external(f"{model.robot.c_name}_{k}", str(model.library)) for k in REFINE_KINDS)
+    except RuntimeError:
+        return None
+    z = np.linspace(0.1, 0.9, fns[0].size1_in(0))
+    for kind, f in zip(REFINE_KINDS, fns):
+        args = [z] + [np.ones(f.size1_in(i)) for i in range(1, f.n_in())]
+        if not np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(model.fn[kind](*args)).ravel()):
+            return None
+    return fns
+
+
 def _dynamics_block(model, n, seg_idx) -> Block:
     """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) per segment, with
     the model's compiled residual and derivatives where it has them (every planar model built by
     this generator)."""
-    compiled = tuple(model.fn[k] for k in REFINE_KINDS) if all(k in model.fn for k in REFINE_KINDS) else None
     fn = satellite_angle_residual(model.casadi("sat_angle_increment"), n)
-    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=compiled, derivatives=block_derivatives(fn))
+    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=_compiled_block(model),
+                 derivatives=block_derivatives(fn))
 
 
 def _tip_function(model, n, com):

@@ -2,7 +2,7 @@
 problem solved to its hand-worked optimum and multiplier, and the assembled derivatives (objective gradient,
 constraint Jacobian, upper-triangular Lagrangian Hessian with repeated entries summed, curvature left out where
 asked, a block whose instances name the larger index first) against the derivatives written out by hand, by the
-SX functions and by a block's compiled functions (batch callbacks over its instances)."""
+SX functions and by a block's compiled functions (functions of z alone, mapped over its instances)."""
 from __future__ import annotations
 
 import casadi as ca
@@ -72,16 +72,6 @@ def test_the_assembled_derivatives_are_the_hand_written_ones(curvature):
     np.testing.assert_allclose(hess, np.triu(expected), rtol=1e-14)
 
 
-class _Stub:
-    """A compiled function as a block brings it: ``outputs`` [(name, rows, cols)] and ``batch`` over rows."""
-
-    def __init__(self, fn, rows):
-        self.fn, self.outputs = fn, [("values", rows, 1)]
-
-    def batch(self, *args):
-        return np.array([np.ravel(self.fn(*[a[k] for a in args])) for k in range(len(args[0]))])
-
-
 @pytest.mark.parametrize("compiled", [False, True], ids=["SX", "compiled"])
 def test_a_block_over_reversed_index_pairs_fills_the_upper_triangle(compiled):
     # r = z0 z1 over (x3, x0) and (x2, x1): g = (x3 x0, x2 x1); ∇²(λ0 x3 x0 + λ1 x2 x1) has (0, 3) = λ0 and
@@ -91,7 +81,9 @@ def test_a_block_over_reversed_index_pairs_fills_the_upper_triangle(compiled):
     stubs = None
     if compiled:
         # The compiled residual, Jacobian (nonzeros (0, 0), (0, 1)) and Hessian (nonzero (0, 1)), written out.
-        stubs = (_Stub(lambda z: z[0] * z[1], 1), _Stub(lambda z: [z[1], z[0]], 2), _Stub(lambda z, l: l, 1))
+        zc, lc = ca.SX.sym("zc", 2), ca.SX.sym("lc", 1)
+        stubs = (ca.Function("r", [zc], [zc[0] * zc[1]]), ca.Function("j", [zc], [ca.vertcat(zc[1], zc[0])]),
+                 ca.Function("h", [zc, lc], [lc]))
     block = Block(prod, np.array([[3, 0], [2, 1]]), np.zeros((2, 1)), compiled=stubs)
     h = np.diag([1.0, 2.0, 3.0, 4.0])
     solver, m = build_solver([block], 4, ca.sparsify(ca.DM(h)), np.zeros(4), OPTS)

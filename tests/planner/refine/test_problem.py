@@ -184,3 +184,25 @@ def test_a_long_path_is_optimised_at_max_points(setup):
     p = _problem(ctx, q, max_points=12)
     assert p.K == 12 and len(p.q_in) == 30 and p.nw == 12 * (p.n + 1)
     np.testing.assert_array_equal(p.q_plan[[0, -1]], q[[0, -1]])
+
+
+def test_the_compiled_block_is_the_models_library_or_nothing(setup):
+    """The satellite-angle block's compiled functions, opened by CasADi from the model's library,
+    compute what the loaded model's functions compute; a library that does not (rebuilt meanwhile
+    for another robot file, here stood in for by a changed function table) or cannot be opened
+    gives none, and the block falls back to CasADi's own evaluation."""
+    from modelgen.settings import REFINE_KINDS
+    from planner.refine.problem import _compiled_block
+
+    model = setup[0].model
+    fns = _compiled_block(model)
+    assert fns is not None and len(fns) == len(REFINE_KINDS)
+    rng = np.random.default_rng(1)
+    for kind, f in zip(REFINE_KINDS, fns):
+        args = [rng.normal(size=f.size1_in(i)) for i in range(f.n_in())]
+        assert np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(model.fn[kind](*args)).ravel())
+    hessian = REFINE_KINDS[2]
+    doubled = lambda *args: 2.0 * np.asarray(model.fn[hessian](*args))       # noqa: E731
+    other = dataclasses.replace(model, fn={**model.fn, hessian: doubled})
+    assert _compiled_block(other) is None
+    assert _compiled_block(dataclasses.replace(model, library=Path("/nonexistent/lib.so"))) is None
