@@ -317,11 +317,21 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
 }
 
 /* Θ along the piecewise-linear path q (K x NJ) from sat0, as planner.kinematics.satellite_angles
-   sums it (NumPy's cumsum, then sat0 added). */
-static int pp_satellite_angles(double sat0, long long K, const double* q, double* inc, double* sat) {
+   sums it (NumPy's cumsum, then sat0 added).  seen (K x 2 NJ) holds the joints of each segment's
+   last increment in inc: a segment whose joints are those again keeps it (the same function of
+   the same numbers); NaN joints (never equal) mark none. */
+static int pp_satellite_angles(double sat0, long long K, const double* q, double* inc, double* seen,
+                               double* sat) {
   double acc = 0.0;
   long long k;
-  if (K > 1 && pp_increments(q, 0, K - 1, inc)) return 1;
+  int c, same;
+  for (k = 0; k + 1 < K; ++k) {
+    double* joints = seen + k * 2 * NJ;
+    for (c = 0, same = 1; c < 2 * NJ && same; ++c) same = q[k * NJ + c] == joints[c];
+    if (same) continue;
+    if (pp_increments(q, k, 1, inc + k)) return 1;
+    memcpy(joints, q + k * NJ, 2 * NJ * sizeof(double));
+  }
   sat[0] = sat0 + 0.0;
   for (k = 1; k < K; ++k) { acc += inc[k - 1]; sat[k] = sat0 + acc; }
   return 0;
@@ -332,11 +342,11 @@ static int pp_satellite_angles(double sat0, long long K, const double* q, double
    j = 1..m, are valid (its first point is not checked), as EdgeValidator checks a batch of edges.
    Returns the number of failing segments, or -1 if a generated function failed. */
 static long long pp_segments(const pp_checker* P, double sat0, long long K, const double* q, double* inc,
-                             double* sat, unsigned char* ok) {
+                             double* seen, double* sat, unsigned char* ok) {
   double cfg[NC], d[NC];
   long long k, bad = 0;
   int m, j, c, v;
-  if (pp_satellite_angles(sat0, K, q, inc, sat)) return -1;
+  if (pp_satellite_angles(sat0, K, q, inc, seen, sat)) return -1;
   m = pp_subdivisions(P, sat, q, 0, K);
   for (k = 0; k + 1 < K; ++k) {
     d[0] = sat[k + 1] - sat[k];
@@ -357,16 +367,20 @@ static long long pp_segments(const pp_checker* P, double sat0, long long K, cons
 /* The sweeps of the corner rounding (planner/path/smooth.py's corner_sweeps with postprocess.py's
    segment check at the checker P): red-black Laplacian steps across the path, moved points next
    to failing segments put back (up to 8 times), a half-sweep kept only if every segment passes.
-   q (K x NJ) is updated in place; trial (K x NJ), inc (K), sat (K) and ok (K) are scratch.
-   Returns 0, or 1 if a generated function failed. */
+   A sweep that keeps neither half leaves q as it found it, and the next would repeat it to the
+   last bit (every step is a function of q): the sweeps end there.  q (K x NJ) is updated in
+   place; trial (K x NJ), inc (K), seen (K x 2 NJ, pp_satellite_angles), sat (K) and ok (K) are
+   scratch.  Returns 0, or 1 if a generated function failed. */
 SR_EXPORT int SR_FN(corner_sweeps)(const pp_checker* P, double sat0, long long K, double* q, long long sweeps,
-                                   double rate, double* trial, double* inc, double* sat, unsigned char* ok) {
-  long long sweep, p, bad;
-  int first, attempt, c;
+                                   double rate, double* trial, double* inc, double* seen, double* sat,
+                                   unsigned char* ok) {
+  long long sweep, p, bad, k;
+  int first, attempt, c, kept = 1;
   size_t bytes = (size_t)(K * NJ) * sizeof(double);
   if (sweeps <= 0 || K <= 2) return 0;
-  for (sweep = 0; sweep < sweeps; ++sweep)
-    for (first = 1; first <= 2; ++first) {
+  for (k = 0; k < K * 2 * NJ; ++k) seen[k] = NAN;
+  for (sweep = 0; sweep < sweeps && kept; ++sweep)
+    for (first = 1, kept = 0; first <= 2; ++first) {
       memcpy(trial, q, bytes);
       for (p = first; p < K - 1; p += 2) {
         const double *a = q + (p - 1) * NJ, *b = q + p * NJ, *e = q + (p + 1) * NJ;
@@ -382,15 +396,15 @@ SR_EXPORT int SR_FN(corner_sweeps)(const pp_checker* P, double sat0, long long K
       }
       for (attempt = 0; attempt < 8; ++attempt) {
         long long back = 0;
-        if ((bad = pp_segments(P, sat0, K, trial, inc, sat, ok)) < 0) return 1;
+        if ((bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return 1;
         if (!bad) break;
         /* Segment k joins points k and k+1: put back the moved ones among them. */
         for (p = first; p < K - 1; p += 2)
           if (!ok[p - 1] || !ok[p]) { memcpy(trial + p * NJ, q + p * NJ, NJ * sizeof(double)); ++back; }
         if (!back) break;
       }
-      if (attempt == 8 && (bad = pp_segments(P, sat0, K, trial, inc, sat, ok)) < 0) return 1;
-      if (!bad) memcpy(q, trial, bytes);
+      if (attempt == 8 && (bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return 1;
+      if (!bad) { memcpy(q, trial, bytes); kept = 1; }
     }
   return 0;
 }

@@ -119,7 +119,7 @@ def corner_sweeps_compiled(model: Model, validator: EdgeValidator, points: np.nd
     at ``validator``'s checker), in one compiled call: the swept path."""
     _check_layout(model)
     fn = _function(model, "corner_sweeps")
-    fn.argtypes = [_p, _dbl, _ll, _p, _ll, _dbl, _p, _p, _p, _p]
+    fn.argtypes = [_p, _dbl, _ll, _p, _ll, _dbl, _p, _p, _p, _p, _p]
     fn.restype = ctypes.c_int
     q = np.array(points, dtype=float, order="C")
     K, n = q.shape
@@ -127,8 +127,9 @@ def corner_sweeps_compiled(model: Model, validator: EdgeValidator, points: np.nd
         raise ValueError("corner_sweeps_compiled: points (K, n) expected")
     checker, keep = _checker_struct(validator)
     trial, inc, sat, ok = np.empty_like(q), np.empty(K), np.empty(K), np.empty(K, dtype=np.uint8)
+    seen = np.empty(2 * K * n)                  # the joints of each segment's last increment
     if fn(ctypes.byref(checker), float(sat0), K, _addr(q), int(sweeps), float(rate), _addr(trial), _addr(inc),
-          _addr(sat), _addr(ok)):
+          _addr(seen), _addr(sat), _addr(ok)):
         raise RuntimeError("a generated function failed inside the corner-rounding kernel")
     del keep
     return q
