@@ -74,7 +74,7 @@ from ..model import Model
 from ..path.smooth import cosine_resample
 from ..validity import CollisionChecker
 from .nlp import Block, build_solver, sparsity_from_triplets
-from .separation import Pair, segment_points, separations, waypoint_geometry
+from .separation import Pair, pair_separations, waypoint_geometry
 
 __all__ = ["RefineOptions", "RefinementProblem", "Solution", "DEFAULT_SMOOTHNESS_WEIGHT", "objective_hessian"]
 
@@ -224,7 +224,7 @@ class RefinementProblem:
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
         P = self.geom.size2_out(0)
         num = np.asarray(self.geom_k(sat[None, :], q.T)).reshape(2, self.K, P).transpose(1, 0, 2)   # (K, 2, P)
-        return [separations(segment_points(num, pr, self.segs), pr.fixed) for pr in self.pairs]
+        return pair_separations(num, self.pairs, self.segs)
 
     def _screen(self) -> None:
         """The initial active set (triples nearer than screen_distance), their lines, slab widths."""

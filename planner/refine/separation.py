@@ -18,7 +18,7 @@ from ..model import Model
 from ..validity import CollisionChecker
 from ..validity.geometry import box_corners
 
-__all__ = ["Pair", "waypoint_geometry", "separations", "segment_points"]
+__all__ = ["Pair", "waypoint_geometry", "separations", "pair_separations", "segment_points"]
 
 
 @dataclass(frozen=True)
@@ -101,14 +101,14 @@ def _point_segment(p, a, b):
 
 def separations(moving: np.ndarray, fixed: np.ndarray):
     """The max-margin separating line of the convex hulls of the point sets moving (T, m, 2) and
-    fixed (c, 2): returns (alpha (T,), b (T,), gap (T,)) with n = (cos alpha, sin alpha) pointing
+    fixed (c, 2), or (T, c, 2) one per row: returns (alpha (T,), b (T,), gap (T,)) with n = (cos alpha, sin alpha) pointing
     from the moving set to the fixed one, b the line's offset half way between, and gap the hulls'
     Euclidean distance (negative, the least penetration along an edge normal, where they overlap).
 
     2D convex polygons: disjoint iff an edge normal separates them (all point-pair normals include
     the hull edges), and their distance is that of a vertex of one to an edge of the other."""
     T = len(moving)
-    fixed_b = np.broadcast_to(fixed, (T,) + fixed.shape)
+    fixed_b = fixed if fixed.ndim == 3 else np.broadcast_to(fixed, (T,) + fixed.shape)
     # Closest vertex-edge pair, both ways.
     a0, a1 = _pair_segments(moving)                                 # (T, E, 2)
     c_on_a, d_fa = _point_segment(fixed_b[:, :, None], a0[:, None], a1[:, None])       # (T, c, E)
@@ -145,6 +145,25 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
     hi_n = np.einsum("tmk,tk->tm", moving, nrm).max(axis=1)
     lo_n = np.einsum("tck,tk->tc", fixed_b, nrm).min(axis=1)
     return np.arctan2(nrm[:, 1], nrm[:, 0]), 0.5 * (hi_n + lo_n), gap
+
+
+def pair_separations(points: np.ndarray, pairs: list[Pair], ks: np.ndarray) -> list[tuple]:
+    """Per pair, :func:`separations` of its moving points at waypoints k and k+1 (k in ks) from its
+    fixed corners; the pairs of one shape in one call (each row is computed on its own, so the
+    numbers are those of one call per pair)."""
+    groups: dict = {}
+    for i, pr in enumerate(pairs):
+        groups.setdefault((len(pr.columns), len(pr.fixed)), []).append(i)
+    out: list = [None] * len(pairs)
+    T = len(ks)
+    for members in groups.values():
+        moving = np.concatenate([segment_points(points, pairs[i], ks) for i in members])
+        fixed = np.concatenate([np.broadcast_to(pairs[i].fixed, (T,) + pairs[i].fixed.shape) for i in members])
+        alpha, b, gap = separations(moving, fixed)
+        for j, i in enumerate(members):
+            rows = slice(j * T, (j + 1) * T)
+            out[i] = (alpha[rows], b[rows], gap[rows])
+    return out
 
 
 def segment_points(points: np.ndarray, pair: Pair, ks: np.ndarray) -> np.ndarray:

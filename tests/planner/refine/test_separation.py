@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from planner.model import load_model
-from planner.refine.separation import Pair, segment_points, separations, waypoint_geometry
+from planner.refine.separation import Pair, pair_separations, segment_points, separations, waypoint_geometry
 from planner.scenario import load_scenario
 from planner.validity import CollisionChecker
 from planner.validity.geometry import box_box_distance, box_corners, point_segment_distance, segment_box_distance
@@ -132,3 +132,22 @@ def test_a_resting_segments_clearances_are_the_reference_distances(geometry):
     exact = min(point_segment_distance(c, a, b), point_segment_distance(d, a, b), point_segment_distance(a, c, d),
                 point_segment_distance(b, c, d))
     assert gap[0] == pytest.approx(float(exact), abs=1e-12)
+
+
+def test_the_pairs_of_one_shape_in_one_call_give_each_pairs_own_numbers(geometry):
+    """pair_separations groups the pairs by shape (2 or 4 moving points, 2 or 4 fixed corners):
+    bit for bit what one call per pair gives, on random waypoints of Scenario A's robot."""
+    sc, model, checker, com, fn, pairs = geometry
+    rng = np.random.default_rng(8)
+    K = 40
+    sat = rng.uniform(-0.5, 0.5, K)
+    q = rng.uniform(checker.joint_lower, checker.joint_upper, (K, model.n))
+    points = np.stack([np.asarray(fn(s, qk)) for s, qk in zip(sat, q)])          # (K, 2, P)
+    ks = np.arange(K - 1)
+    listed = list(pairs.values())
+    shapes = {(len(p.columns), len(p.fixed)) for p in listed}
+    assert len(shapes) > 1 and len(shapes) < len(listed)        # some groups hold several pairs
+    for pr, grouped in zip(listed, pair_separations(points, listed, ks)):
+        alone = separations(segment_points(points, pr, ks), pr.fixed)
+        for a, g in zip(alone, grouped):
+            assert np.array_equal(a, g), pr.name
