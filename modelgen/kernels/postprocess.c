@@ -141,7 +141,7 @@ static int pp_subdivisions(const pp_checker* P, const double* sat, const double*
 SR_EXPORT int SR_FN(valid_turned)(const pp_checker* P, pp_certificate* C, double sat, double step,
                                   const double* qa, const double* qb, long long m) {
   double cfg[NC], d[NJ], out[4], clear = INFINITY, radius = 0.0;
-  int c, j, same = C->clear > 0 && C->m == m;
+  int c, j, same = C->clear > 0 && C->m == m && isfinite(sat) && isfinite(step);
   for (c = 0; c < NJ && same; ++c) same = qa[c] == C->joints[c] && (m == 0 || qb[c] == C->joints[NJ + c]);
   if (same && C->clear - C->radius * (fabs(sat - C->sat) + fabs(step - C->step)) > PP_CERT_MARGIN) return 1;
   C->clear = -1.0;
@@ -318,7 +318,7 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
 
 /* Θ along the piecewise-linear path q (K x NJ) from sat0, as planner.kinematics.satellite_angles
    sums it (NumPy's cumsum, then sat0 added).  seen (K x 2 NJ) holds the joints of each segment's
-   last increment in inc: a segment whose joints are those again keeps it (the same function of
+   last increment in inc: a segment whose joints equal those (==) keeps it (the same function of
    the same numbers); NaN joints (never equal) mark none. */
 static int pp_satellite_angles(double sat0, long long K, const double* q, double* inc, double* seen,
                                double* sat) {

@@ -326,5 +326,7 @@ def load_model(robot_path: Path | str | Robot, generated_root: Path | None = Non
         raise RuntimeError(f"the model of {robot.path} in {folder} changed while it was loaded; load it again")
     fns = {kind: CompiledFunction(lib, meta["c_name"], meta, meta["doc"])
            for kind, meta in manifest["functions"].items()}
-    return Model(robot=robot, library=lib_path, model_hash=robot.sha256, fn=fns,
+    # Absolute: a later change of directory must not point the path at another file (CasADi opens
+    # the library again by its path for the refinement's compiled block).
+    return Model(robot=robot, library=Path(lib_path).absolute(), model_hash=robot.sha256, fn=fns,
                  generated_root=generated_root, lib=lib, casadi_text=casadi_text)

@@ -63,6 +63,9 @@ def _check_layout(model: Model) -> int:
         if ctypes.sizeof(struct) != size:
             raise RuntimeError(f"{model.library}: the post-processing kernel's {struct.__name__} has {size} bytes, "
                                f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
+    if sizes[2] <= 0:
+        raise RuntimeError(f"{model.library}: the post-processing kernel reports no certificate size: rebuild the "
+                           "model (spacerrt modelgen)")
     return int(sizes[2])
 
 

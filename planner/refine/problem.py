@@ -134,19 +134,24 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
 
 def _compiled_block(model):
     """The model's compiled satellite-angle residual and derivatives as CasADi external functions
-    of its library, or None: a model without them, or a library on disk that no longer computes
-    what the loaded model does (rebuilt since it was loaded; CasADi opens the file anew)."""
+    of its library, or None: a model without them, or a library on disk whose functions no longer
+    have the loaded model's sizes, or its values at a probe point (rebuilt since it was loaded;
+    CasADi opens the file anew)."""
     if not all(k in model.fn for k in REFINE_KINDS):
         return None
     try:
         fns = tuple(ca.external(f"{model.robot.c_name}_{k}", str(model.library)) for k in REFINE_KINDS)
-    except RuntimeError:
+        for kind, f in zip(REFINE_KINDS, fns):
+            loaded = model.fn[kind]
+            sizes_in = [size for _, size in loaded.inputs]
+            if ([f.numel_in(i) for i in range(f.n_in())] != sizes_in
+                    or [f.numel_out(i) for i in range(f.n_out())] != [r * c for _, r, c in loaded.outputs]):
+                return None
+            args = [np.linspace(0.1, 0.9, size) for size in sizes_in]
+            if not np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(loaded(*args)).ravel()):
+                return None
+    except (RuntimeError, ValueError, TypeError):
         return None
-    z = np.linspace(0.1, 0.9, fns[0].size1_in(0))
-    for kind, f in zip(REFINE_KINDS, fns):
-        args = [z] + [np.ones(f.size1_in(i)) for i in range(1, f.n_in())]
-        if not np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(model.fn[kind](*args)).ravel()):
-            return None
     return fns
 
 

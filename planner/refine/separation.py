@@ -149,8 +149,11 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
 
 def pair_separations(points: np.ndarray, pairs: list[Pair], ks: np.ndarray) -> list[tuple]:
     """Per pair, :func:`separations` of its moving points at waypoints k and k+1 (k in ks) from its
-    fixed corners; the pairs of one shape in one call (each row is computed on its own, so the
-    numbers are those of one call per pair)."""
+    fixed corners; the pairs of one shape in one call.  Each row is computed on its own (two-term
+    sums, per-row minima), so the numbers are those of one call per pair; the fixed corners are
+    stacked rather than broadcast, so a NumPy whose einsum fused multiply-adds for contiguous
+    operands only could differ in the last bit (tests/planner/refine/test_separation.py checks
+    the identity)."""
     groups: dict = {}
     for i, pr in enumerate(pairs):
         groups.setdefault((len(pr.columns), len(pr.fixed)), []).append(i)

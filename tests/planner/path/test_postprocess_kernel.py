@@ -173,3 +173,41 @@ def test_certified_answers_are_the_checks_on_turned_segments():
             invalid += got == 0
             answers += 1
     assert served > answers / 5 and invalid > 50
+
+
+@pytest.mark.parametrize("name,seed", [("scenario_a", 3), ("scenario_b", 2)])
+def test_corner_sweeps_make_the_reference_decisions_on_wiggled_paths(name, seed):
+    """Shortcut paths with wiggles across them, at several sweep counts: the compiled sweeps
+    (which end at a sweep that keeps nothing, and reuse a segment's increment while its points
+    stay) give the reference's points.  Wiggles next to failing segments are taken back until the
+    path is valid (its sweeps keep moving it), or, at the largest amplitude, kept (every
+    half-sweep is dropped: the compiled sweeps end after the first)."""
+    from planner.path.postprocess_kernel import corner_sweeps_compiled
+    from planner.path.smooth import corner_sweeps
+
+    ctx, raw = _raw_path(name, seed)
+    path, _ = shortcut_path(ctx, resample_collision_free(ctx, raw, ctx.settings.smooth_points))
+    validator = ctx.search_validator
+
+    def segments_ok(candidate):
+        configs = np.column_stack([ctx.satellite_angles(candidate), candidate])
+        return validator(configs[:-1], configs[1:, None, :])
+
+    rng = np.random.default_rng(9)
+    outcomes = set()
+    for amplitude, repair in ((0.005, True), (0.02, True), (0.05, True), (0.1, False)):
+        wiggled = path.copy()
+        wiggled[1:-1] += amplitude * rng.normal(size=(len(path) - 2, ctx.model.n))
+        for _ in range(50 if repair else 0):
+            bad = np.flatnonzero(~segments_ok(wiggled))
+            back = np.union1d(bad, bad + 1)
+            back = back[(back > 0) & (back < len(path) - 1)]
+            if not len(back):
+                break
+            wiggled[back] = path[back]
+        for sweeps in (1, 3, 20):
+            fast = corner_sweeps_compiled(ctx.model, validator, wiggled, ctx.sat0, sweeps)
+            slow = corner_sweeps(wiggled, sweeps, segments_ok)
+            assert np.array_equal(fast, slow), (amplitude, sweeps)
+            outcomes.add(bool(np.array_equal(slow, wiggled)))
+    assert outcomes == {True, False}          # paths the sweeps moved, and one they could not

@@ -202,7 +202,23 @@ def test_the_compiled_block_is_the_models_library_or_nothing(setup):
         args = [rng.normal(size=f.size1_in(i)) for i in range(f.n_in())]
         assert np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(model.fn[kind](*args)).ravel())
     hessian = REFINE_KINDS[2]
-    doubled = lambda *args: 2.0 * np.asarray(model.fn[hessian](*args))       # noqa: E731
-    other = dataclasses.replace(model, fn={**model.fn, hessian: doubled})
-    assert _compiled_block(other) is None
+
+    class Doubled:                      # the loaded function's sizes, other values
+        inputs, outputs = model.fn[hessian].inputs, model.fn[hessian].outputs
+
+        def __call__(self, *args):
+            return 2.0 * np.asarray(model.fn[hessian](*args))
+
+    class Wider(Doubled):               # one more number in z: another robot of the same name
+        inputs = [(name, size + 1) for name, size in model.fn[hessian].inputs]
+
+    for stand_in in (Doubled(), Wider()):
+        assert _compiled_block(dataclasses.replace(model, fn={**model.fn, hessian: stand_in})) is None
     assert _compiled_block(dataclasses.replace(model, library=Path("/nonexistent/lib.so"))) is None
+
+
+def test_the_refinement_uses_the_compiled_block(setup):
+    ctx, q = setup
+    problem = RefinementProblem(ctx.model, _goal(ctx, q), ctx.reference, q, ctx.sat0, ctx.com,
+                                RefineOptions.from_settings(ctx.settings))
+    assert problem.dyn.compiled is not None
