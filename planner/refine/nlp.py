@@ -33,7 +33,7 @@ class Block:
     par: np.ndarray           # (N, npar) parameters per instance
     curvature: bool = True    # False: its constraints' curvature is left out of the Lagrangian's Hessian
                               # (nearly linear constraints whose second derivatives cost more than they help)
-    compiled: tuple | None = None   # (residual, Jacobian, Hessian) compiled casadi.Functions of z (and l), no parameters
+    compiled: tuple | None = None   # (residual, Jacobian, Hessian): casadi.Functions of z (and l), compiled
     derivatives: BlockDerivatives | None = None     # of fn, if the caller keeps them from one solve to the next
 
 

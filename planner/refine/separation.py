@@ -101,9 +101,10 @@ def _point_segment(p, a, b):
 
 def separations(moving: np.ndarray, fixed: np.ndarray):
     """The max-margin separating line of the convex hulls of the point sets moving (T, m, 2) and
-    fixed (c, 2), or (T, c, 2) one per row: returns (alpha (T,), b (T,), gap (T,)) with n = (cos alpha, sin alpha) pointing
-    from the moving set to the fixed one, b the line's offset half way between, and gap the hulls'
-    Euclidean distance (negative, the least penetration along an edge normal, where they overlap).
+    fixed (c, 2), or (T, c, 2) one per row: returns (alpha (T,), b (T,), gap (T,)) with
+    n = (cos alpha, sin alpha) pointing from the moving set to the fixed one, b the line's offset
+    half way between, and gap the hulls' Euclidean distance (negative, the least penetration
+    along an edge normal, where they overlap).
 
     2D convex polygons: disjoint iff an edge normal separates them (all point-pair normals include
     the hull edges), and their distance is that of a vertex of one to an edge of the other."""

@@ -93,7 +93,8 @@ def test_validity_and_distances_are_the_geometrys(model, setup):
 def _outline(points: np.ndarray, closed: bool, step: float) -> np.ndarray:
     """Points along a polyline every ``step`` or closer."""
     ends = np.vstack([points, points[:1]]) if closed else points
-    parts = [np.linspace(a, b, max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)) for a, b in zip(ends[:-1], ends[1:])]
+    parts = [np.linspace(a, b, max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1))
+             for a, b in zip(ends[:-1], ends[1:])]
     return np.vstack(parts)
 
 
