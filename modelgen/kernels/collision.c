@@ -105,38 +105,48 @@ static double dist_box_box(const double* c1, double co1, double si1, double hx1,
   return d;
 }
 
+/* Is configuration x = (sat_angle, q_1..q_NJ) valid?  *ok = 1 or 0; where its joints are within
+   the limits, p receives its points (rows of joint_positions: satellite CoM, joints, tip) and
+   co, si the cosine and sine of its satellite angle.  Returns 1 if joint_positions failed. */
+static int config_valid(const double* x, const double* com, const double* limits, const double* obstacles,
+                        casadi_int n_obst, const double* sat_half, double p[NP][2], double* co, double* si,
+                        int* ok) {
+  casadi_real pts[2 * NP], w[SR_SZ(joint_positions, W)];
+  casadi_int iw[SR_SZ(joint_positions, IW)];
+  const casadi_real* arg[SR_MAX(SR_SZ(joint_positions, ARG), 3)];
+  casadi_real* res[SR_SZ(joint_positions, RES)];
+  casadi_int i, j, m;
+  *ok = 1;
+  for (i = 0; i < NJ && *ok; ++i) *ok = x[1 + i] >= limits[2 * i] && x[1 + i] <= limits[2 * i + 1];
+  if (!*ok) return 0;
+  for (i = 0; i < SR_MAX(SR_SZ(joint_positions, ARG), 3); ++i) arg[i] = 0;
+  for (i = 0; i < SR_SZ(joint_positions, RES); ++i) res[i] = 0;
+  *co = cos(x[0]); *si = sin(x[0]);
+  arg[0] = x; arg[1] = x + 1; arg[2] = com; res[0] = pts;
+  if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
+  for (i = 0; i < NP; ++i) { p[i][0] = pts[i]; p[i][1] = pts[i + NP]; }
+  for (m = 0; m < n_obst && *ok; ++m) {
+    const double* o = obstacles + 6 * m;
+    for (i = 1; i <= NJ && *ok; ++i) *ok = !seg_box(p[i], p[i + 1], o, o[2], o[3], o[4], o[5]);
+    if (*ok) *ok = !box_box(p[0], *co, *si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5]);
+  }
+  for (i = 2; i <= NJ && *ok; ++i) *ok = !seg_box(p[i], p[i + 1], p[0], *co, *si, sat_half[0], sat_half[1]);
+  for (i = 1; i <= NJ && *ok; ++i)
+    for (j = i + 2; j <= NJ && *ok; ++j) *ok = !seg_seg(p[i], p[i + 1], p[j], p[j + 1]);
+  return 0;
+}
+
 /* For each of n configurations cfg[k] = (sat_angle, q_1..q_NJ): out[k] = 1 if valid, else 0.
    limits: (lo_1, hi_1, ..., lo_NJ, hi_NJ); obstacles: n_obst rows (cx, cy, cos, sin, hx, hy),
    already inflated; sat_half: the satellite box's half extents. */
 SR_EXPORT int SR_FN(valid_configurations)(
     casadi_int n, const double* cfg, const double* com, const double* limits,
     const double* obstacles, casadi_int n_obst, const double* sat_half, double* out) {
-  casadi_real pts[2 * NP], w[SR_SZ(joint_positions, W)];
-  casadi_int iw[SR_SZ(joint_positions, IW)];
-  const casadi_real* arg[SR_MAX(SR_SZ(joint_positions, ARG), 3)];
-  casadi_real* res[SR_SZ(joint_positions, RES)];
-  double p[NP][2];
-  casadi_int k, i, j, m;
-  for (i = 0; i < SR_MAX(SR_SZ(joint_positions, ARG), 3); ++i) arg[i] = 0;
-  for (i = 0; i < SR_SZ(joint_positions, RES); ++i) res[i] = 0;
+  double p[NP][2], co, si;
+  casadi_int k;
+  int ok;
   for (k = 0; k < n; ++k) {
-    const double* x = cfg + k * (NJ + 1);
-    int ok = 1;
-    for (i = 0; i < NJ && ok; ++i) ok = x[1 + i] >= limits[2 * i] && x[1 + i] <= limits[2 * i + 1];
-    if (ok) {
-      double co = cos(x[0]), si = sin(x[0]);
-      arg[0] = x; arg[1] = x + 1; arg[2] = com; res[0] = pts;
-      if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
-      for (i = 0; i < NP; ++i) { p[i][0] = pts[i]; p[i][1] = pts[i + NP]; }
-      for (m = 0; m < n_obst && ok; ++m) {
-        const double* o = obstacles + 6 * m;
-        for (i = 1; i <= NJ && ok; ++i) ok = !seg_box(p[i], p[i + 1], o, o[2], o[3], o[4], o[5]);
-        if (ok) ok = !box_box(p[0], co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5]);
-      }
-      for (i = 2; i <= NJ && ok; ++i) ok = !seg_box(p[i], p[i + 1], p[0], co, si, sat_half[0], sat_half[1]);
-      for (i = 1; i <= NJ && ok; ++i)
-        for (j = i + 2; j <= NJ && ok; ++j) ok = !seg_seg(p[i], p[i + 1], p[j], p[j + 1]);
-    }
+    if (config_valid(cfg + k * (NJ + 1), com, limits, obstacles, n_obst, sat_half, p, &co, &si, &ok)) return 1;
     out[k] = ok ? 1.0 : 0.0;
   }
   return 0;
@@ -149,26 +159,17 @@ SR_EXPORT int SR_FN(valid_configurations)(
    each other (non-adjacent links, links 2..NJ and the satellite box: a rotation keeps it),
    out[3] the largest distance from the CoM of a joint, the tip or a satellite corner (no point of
    the bodies is farther: a rotation by d moves each by at most out[3] |d|).  Infinite distances
-   where there is no such pair. */
+   where there is no such pair.  The points are those the check computed (config_valid). */
 SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* com, const double* limits,
                                              const double* obstacles, casadi_int n_obst, const double* sat_half,
                                              double* out) {
-  casadi_real pts[2 * NP], w[SR_SZ(joint_positions, W)];
-  casadi_int iw[SR_SZ(joint_positions, IW)];
-  const casadi_real* arg[SR_MAX(SR_SZ(joint_positions, ARG), 3)];
-  casadi_real* res[SR_SZ(joint_positions, RES)];
-  double p[NP][2], valid, co, si, obst = INFINITY, self = INFINITY, radius = 0.0, v[2];
+  double p[NP][2], co, si, obst = INFINITY, self = INFINITY, radius = 0.0, v[2];
   casadi_int i, j, m;
-  if (SR_FN(valid_configurations)(1, cfg, com, limits, obstacles, n_obst, sat_half, &valid)) return 1;
-  out[0] = valid;
+  int ok;
+  if (config_valid(cfg, com, limits, obstacles, n_obst, sat_half, p, &co, &si, &ok)) return 1;
+  out[0] = ok ? 1.0 : 0.0;
   out[1] = out[2] = out[3] = NAN;
-  if (valid < 0.5) return 0;
-  for (i = 0; i < SR_MAX(SR_SZ(joint_positions, ARG), 3); ++i) arg[i] = 0;
-  for (i = 0; i < SR_SZ(joint_positions, RES); ++i) res[i] = 0;
-  arg[0] = cfg; arg[1] = cfg + 1; arg[2] = com; res[0] = pts;
-  if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
-  for (i = 0; i < NP; ++i) { p[i][0] = pts[i]; p[i][1] = pts[i + NP]; }
-  co = cos(cfg[0]); si = sin(cfg[0]);
+  if (!ok) return 0;
   for (m = 0; m < n_obst; ++m) {
     const double* o = obstacles + 6 * m;
     for (i = 1; i <= NJ; ++i) obst = fmin(obst, dist_seg_box(p[i], p[i + 1], o, o[2], o[3], o[4], o[5]));
