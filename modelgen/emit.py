@@ -56,7 +56,7 @@ def emit_sources(prefix: str, funcs: list[ca.Function], header_comment: str, *, 
     head = "/* " + header_comment.replace("*/", "* /") + " */\n"
     files, headers = {}, []
     for suffix, _ in OPT_GROUPS:
-        group = [f for f in funcs if opt_group(f.name()[len(prefix) + 1:]) == suffix]
+        group = [f for f in funcs if opt_group(f.name()[len(prefix) + 1:], joints) == suffix]
         if not group:
             continue
         c_text, h_text = _generate(prefix + suffix, group)

@@ -10,17 +10,32 @@ the satellite-angle equality Θ_{k+1} − Θ_k − ∫ J_s(q) dq of one segment
 Gauss-Legendre integral costs about 6 ms per evaluation in CasADi's virtual machine over 200
 segments, most of a refinement's function evaluations.  Both sides derive the same graph from
 the same generated ``sat_angle_increment``, so the compiled code computes the same doubles.
+
+The separation blocks, one per kind of collision pair (a link or the satellite box against an
+obstacle, a link against the satellite box, a link against a non-adjacent link), are compiled
+too (:func:`generated_separation_functions`): after the satellite-angle block they were most of
+the evaluations.  What differs from one scenario to the next (the system CoM, the half width of
+the slab, an obstacle's corners) is a parameter, so a model serves every scenario; the planner
+builds its SX functions with the same parameters, from the same :func:`moving_groups`, so both
+compute the same doubles.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
-from .settings import REFINE_KINDS
+from .settings import REFINE_KINDS, SEPARATION_PREFIX
 
 __all__ = ["BlockDerivatives", "block_derivatives", "satellite_angle_residual", "generated_refine_functions",
-           "REFINE_KINDS"]
+           "REFINE_KINDS", "MovingGroup", "moving_groups", "satellite_corners", "separation_residual",
+           "separation_kinds", "separation_kind_names", "generated_separation_functions", "SEPARATION_PREFIX",
+           "OBSTACLE_CORNERS", "separation_docs"]
+
+OBSTACLE_CORNERS = 4
+"""Corners of an (inflated, rectangular) obstacle: parameters of the obstacle pairs' blocks."""
+_DERIVATIVE_SUFFIXES = ("", "_jacobian", "_hessian")
 
 
 @dataclass(frozen=True)
@@ -67,3 +82,122 @@ def generated_refine_functions(prefix: str, increment: ca.Function, n: int) -> l
     # cse merges repeated subexpressions only, so the values are those of the uncompressed graph.
     return [ca.Function(prefix + kind, i, [ca.cse(ca.densify(o))], nm, ["values"])
             for kind, i, o, nm in zip(REFINE_KINDS, ins, outs, names)]
+
+
+# --------------------------------------------------------------------------------------------
+# Separation blocks.
+
+@dataclass(frozen=True)
+class MovingGroup:
+    """The points of one moving body at one waypoint, in the frame of the body it is paired with."""
+    kind: str                       # the pair kind: "link1_obstacle", "satellite_obstacle", "link2_satellite", ...
+    x: list                         # SX (or DM) coordinates of its points
+    y: list
+    fixed: np.ndarray | None        # (c, 2) the fixed body's corners in that frame; None: an obstacle's (a parameter)
+
+
+def satellite_corners(satellite_size) -> np.ndarray:
+    """The satellite box's 4 corners (4, 2) in its own frame, counter-clockwise from (+, +)."""
+    half = np.asarray(satellite_size, dtype=float) / 2.0
+    return np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * half
+
+
+def _rot_inv(c, s, x, y):
+    """R(angle)ᵀ (x, y) for cos/sin c, s."""
+    return c * x + s * y, -s * x + c * y
+
+
+def moving_groups(joint_positions: ca.Function, link_lengths, satellite_size, sat, q, com) -> list[MovingGroup]:
+    """The moving bodies of every collision pair kind at one waypoint (Θ, q), system CoM ``com``,
+    in this order: links 1..n and the satellite's corners in the inertial frame (against the
+    obstacles), links 2..n in the satellite frame (against its box), link j in link i's frame
+    for j >= i + 2 (against link i's segment).  The pairs mirror the collision checker's."""
+    n = len(link_lengths)
+    pts = joint_positions(sat, q, com)                               # (n+2) x 2: sat CoM, joints, tip
+    xs, ys = [pts[i, 0] for i in range(n + 2)], [pts[i, 1] for i in range(n + 2)]
+    groups = [MovingGroup(f"link{i}_obstacle", [xs[i], xs[i + 1]], [ys[i], ys[i + 1]], None)
+              for i in range(1, n + 1)]
+    cs, ss = ca.cos(sat), ca.sin(sat)
+    local = satellite_corners(satellite_size)
+    groups.append(MovingGroup("satellite_obstacle", [xs[0] + cs * cx - ss * cy for cx, cy in local],
+                              [ys[0] + ss * cx + cs * cy for cx, cy in local], None))
+    for i in range(2, n + 1):
+        px, py = zip(*(_rot_inv(cs, ss, xs[p] - xs[0], ys[p] - ys[0]) for p in (i, i + 1)))
+        groups.append(MovingGroup(f"link{i}_satellite", list(px), list(py), local))
+    phi = sat
+    for i in range(1, n + 1):
+        phi = phi + q[i - 1]
+        ci, si = ca.cos(phi), ca.sin(phi)
+        segment = np.array([[0.0, 0.0], [float(link_lengths[i - 1]), 0.0]])
+        for j in range(i + 2, n + 1):
+            px, py = zip(*(_rot_inv(ci, si, xs[p] - xs[i], ys[p] - ys[i]) for p in (j, j + 1)))
+            groups.append(MovingGroup(f"link{j}_link{i}", list(px), list(py), segment))
+    return groups
+
+
+def separation_kinds(n: int) -> list[str]:
+    """The pair kinds of an n-joint planar model, in :func:`moving_groups`' order."""
+    return ([f"link{i}_obstacle" for i in range(1, n + 1)] + ["satellite_obstacle"]
+            + [f"link{i}_satellite" for i in range(2, n + 1)]
+            + [f"link{j}_link{i}" for i in range(1, n + 1) for j in range(i + 2, n + 1)])
+
+
+def separation_kind_names(kind: str) -> tuple[str, str, str]:
+    """The generated kinds of one pair kind's block: its residual, Jacobian and Hessian."""
+    return tuple(SEPARATION_PREFIX + kind + suffix for suffix in _DERIVATIVE_SUFFIXES)
+
+
+def separation_residual(joint_positions: ca.Function, link_lengths, satellite_size, kind: str) -> ca.Function:
+    """(z, p) -> the 2m + c inequalities (<= 0) of one (segment, pair, line) triple of this pair
+    kind, z = (q_k, Θ_k, q_k+1, Θ_k+1, α, b), p = (half width, system CoM x, y[, the obstacle's
+    corners' x, then y]): the moving points at both waypoints on the near side of the line
+    n(α)·x = b, the fixed corners on the far side, a slab of twice the half width between."""
+    n = len(link_lengths)
+    w = n + 1
+    index = separation_kinds(n).index(kind)
+    obstacle = kind.endswith("_obstacle")
+    z = ca.SX.sym("z", 2 * w + 2)
+    p = ca.SX.sym("p", 3 + (2 * OBSTACLE_CORNERS if obstacle else 0))
+    hw, com = p[0], p[1:3]
+    at = [moving_groups(joint_positions, link_lengths, satellite_size, z[k * w + n], z[k * w:k * w + n], com)[index]
+          for k in (0, 1)]
+    px, py = ca.vertcat(*at[0].x, *at[1].x), ca.vertcat(*at[0].y, *at[1].y)
+    if obstacle:
+        fx, fy = p[3:3 + OBSTACLE_CORNERS], p[3 + OBSTACLE_CORNERS:]
+    else:
+        fx, fy = ca.DM(at[0].fixed[:, 0]), ca.DM(at[0].fixed[:, 1])
+    a, b = z[2 * w], z[2 * w + 1]
+    c, s = ca.cos(a), ca.sin(a)
+    near = c * px + s * py - b + hw
+    far = b - (c * fx + s * fy) + hw
+    return ca.Function("separation", [z, p], [ca.vertcat(near, far)], ["z", "p"], ["r"])
+
+
+def generated_separation_functions(prefix: str, joint_positions: ca.Function, link_lengths,
+                                   satellite_size) -> list[ca.Function]:
+    """The compiled separation blocks: per pair kind, ``<prefix>refine_sep_<kind>(z, p)``,
+    ``..._jacobian(z, p)`` and ``..._hessian(z, p, l)``."""
+    funcs = []
+    for kind in separation_kinds(len(link_lengths)):
+        fn = separation_residual(joint_positions, link_lengths, satellite_size, kind)
+        d = block_derivatives(fn)
+        z, p, l = (ca.SX.sym(name, size) for name, size in
+                   (("z", fn.size1_in(0)), ("p", fn.size1_in(1)), ("l", fn.size1_out(0))))
+        outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l))
+        ins, names = ([z, p], [z, p], [z, p, l]), (["z", "p"], ["z", "p"], ["z", "p", "l"])
+        funcs += [ca.Function(prefix + name, i, [ca.cse(ca.densify(o))], nm, ["values"])
+                  for name, i, o, nm in zip(separation_kind_names(kind), ins, outs, names)]
+    return funcs
+
+
+def separation_docs(n: int) -> dict[str, str]:
+    """The manifest's line per generated separation function of an n-joint model."""
+    docs = {}
+    for kind in separation_kinds(n):
+        residual, jacobian, hessian = separation_kind_names(kind)
+        docs[residual] = (f"refinement NLP: the separation inequalities of one {kind.replace('_', '-')} triple "
+                          "(modelgen.nlp_blocks.separation_residual)")
+        docs[jacobian] = "refinement NLP: the nonzeros of that residual's Jacobian in z"
+        docs[hessian] = ("refinement NLP: the nonzeros of the upper triangle of the Hessian of l times that "
+                         "residual in z")
+    return docs

@@ -1,7 +1,7 @@
 """Generator and build settings (imported without SymPy or CasADi): the generator's are part of the
 cache key; the machine flags (NATIVE_FLAGS, LIBRARY_FLAGS) only of the build stamp."""
 
-GENERATOR_VERSION = "12"
+GENERATOR_VERSION = "13"
 # Every translation unit; the optimisation level per unit below.  -fopenmp-simd honours the lane
 # unit's `#pragma omp simd` loops (and nothing else: no OpenMP runtime, no threads).
 CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")
@@ -15,7 +15,10 @@ KERNEL_OPT = "-O2"                    # the hand-written kernels (modelgen/kerne
 OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothing call
               ("_verify", "-O1"),     # inverse dynamics (timing, every candidate), momenta, CoM
               ("_other", "-O0"),      # the full equations (a few thousand calls a plan), probes, tests,
-                                      # the refinement's block (its Hessian: 90 s for 10 links at -O1)
+                                      # a many-joint model's satellite-angle block (its Hessian: 90 s
+                                      # for 10 links at -O1)
+              ("_refine", "-O1"),     # the refinement's blocks, evaluated every IPOPT iteration
+                                      # (-O2 is no faster; 3 joints: a fifth of -O0's time)
               ("_lanes", "-O2"))      # planar models: the propagation's right-hand side in SIMD lanes
                                       # (modelgen.lanes), for the torque permutation
 # The units a search calls in its inner loop (the first generated group and the kernels) are also
@@ -41,13 +44,26 @@ PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
 """Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""
 REFINE_KINDS = ("refine_sat_angle", "refine_sat_angle_jacobian", "refine_sat_angle_hessian")
 """The refinement's satellite-angle block, compiled into planar models (:mod:`modelgen.nlp_blocks`)."""
+SEPARATION_PREFIX = "refine_sep_"
+"""Kinds of the refinement's compiled separation blocks: ``refine_sep_<pair kind>`` and its
+``_jacobian`` and ``_hessian`` (:mod:`modelgen.nlp_blocks`)."""
 VERIFY_KINDS = ("inverse_dynamics", "full_momentum", "full_com")
 OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic_jacobian", "reduced_inertia",
-               "reduced_coriolis", "forward_dynamics", "full_mass_matrix", *REFINE_KINDS)
+               "reduced_coriolis", "forward_dynamics", "full_mass_matrix")
+REFINE_OPT_MAX_JOINTS = 5
+"""Planar models with more joints get no compiled separation blocks (the refinement evaluates them
+in CasADi's virtual machine) and keep the satellite-angle block in the -O0 unit: the C of both
+grows fast with the joints.  A 10-joint model with both took 104 s to generate and compile
+instead of 18.5 s; a 5-joint one takes 6.3 s instead of 2.4 s."""
 
 
-def opt_group(kind: str) -> str:
-    """The suffix of the translation unit a generated function of this kind goes to."""
+def opt_group(kind: str, joints: int) -> str:
+    """The suffix of the translation unit a generated function of this kind goes to, in a model
+    of ``joints`` joints."""
+    if kind in REFINE_KINDS:
+        return "_refine" if joints <= REFINE_OPT_MAX_JOINTS else "_other"
+    if kind.startswith(SEPARATION_PREFIX):
+        return "_refine"
     return "_verify" if kind in VERIFY_KINDS else "_other" if kind in OTHER_KINDS else ""
 
 

@@ -44,7 +44,7 @@ def test_generated_sources_lists_the_existing_units_in_group_order(tmp_path):
 
 def test_flags_are_the_settings_and_json_round_trip():
     want = {"common": ["-fPIC", "-std=c99", "-fopenmp-simd"], "kernels": "-O2",
-            "generated": {"": "-O2", "_verify": "-O1", "_other": "-O0", "_lanes": "-O2"},
+            "generated": {"": "-O2", "_verify": "-O1", "_other": "-O0", "_refine": "-O1", "_lanes": "-O2"},
             "units": {"_lanes": ["-fno-math-errno"]}}
     assert mc.flags() == want and json.loads(json.dumps(mc.flags())) == want
 

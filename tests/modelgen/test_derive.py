@@ -24,6 +24,7 @@ from modelgen.derive import (
     build_parametric_functions,
     derive_symbolic,
 )
+from modelgen.nlp_blocks import separation_docs
 from modelgen.spec import load_robot
 
 JR = np.array([[0.0, -1.0], [1.0, 0.0]])     # d R(a)/da = JR R(a)
@@ -103,7 +104,8 @@ def test_to_casadi_shares_repeated_subtrees_and_refuses_unknown_functions():
 
 def test_every_documented_function_is_built_and_named_after_the_robot(one, two):
     for robot, funcs in ((one[0], one[2]), (two[0], two[1])):
-        assert list(funcs) and set(funcs) == set(FUNCTION_DOCS)
+        # The documented functions, and the separation blocks of this joint count (nlp_blocks' docs).
+        assert list(funcs) and set(funcs) == set(FUNCTION_DOCS) | set(separation_docs(robot.n))
         assert all(f.name() == f"{robot.c_name}_{kind}" for kind, f in funcs.items())
     assert [f.name() for f in build_parametric_functions(two[0])] == [f"{two[0].c_name}_{k}" for k in PARAMETRIC_DOCS]
 

@@ -1,6 +1,7 @@
 """modelgen.nlp_blocks: the derivatives a refinement block needs (patterns by hand), and the
-satellite-angle block compiled into planar models: the same doubles as the SX functions the
-planner would otherwise evaluate, the residual of the model's own sat_angle_increment, and
+satellite-angle and separation blocks compiled into planar models: the same doubles as the SX
+functions the planner would otherwise evaluate, residuals that mean what they say (the model's
+own sat_angle_increment; the moving points' and corners' signed distances to a line), and
 derivatives that agree with finite differences."""
 from __future__ import annotations
 
@@ -10,7 +11,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from modelgen.nlp_blocks import block_derivatives, satellite_angle_residual
+from modelgen.nlp_blocks import (
+    OBSTACLE_CORNERS,
+    block_derivatives,
+    satellite_angle_residual,
+    satellite_corners,
+    separation_kind_names,
+    separation_kinds,
+    separation_residual,
+)
 from modelgen.settings import REFINE_KINDS
 
 REPO = Path(__file__).resolve().parents[2]
@@ -98,3 +107,113 @@ def test_the_compiled_derivatives_agree_with_finite_differences(planar):
     assert set(rows) == {0}
     # Θ enters linearly: no Hessian entry involves Θ_k or Θ_k+1.
     assert not {n, 2 * n + 1} & (set(hr) | set(hc))
+
+
+# --------------------------------------------------------------------------------------------
+# Separation blocks.
+
+def _separation(model, kind):
+    return separation_residual(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                               model.robot.satellite.size, kind)
+
+
+def random_separation_inputs(model, kind, count, seed):
+    """z = (q_k, Θ_k, q_k+1, Θ_k+1, α, b) and p = (half width, CoM[, an obstacle's corners])."""
+    rng = np.random.default_rng(seed)
+    z = np.column_stack([random_z(model, count, seed), rng.uniform(-np.pi, np.pi, count), rng.normal(size=count)])
+    corners = 2 * OBSTACLE_CORNERS if kind.endswith("_obstacle") else 0
+    p = np.column_stack([rng.uniform(0, 0.01, count), rng.normal(size=(count, 2)),
+                         rng.uniform(-2, 2, (count, corners))])
+    return z, p
+
+
+def test_a_model_has_a_separation_block_per_kind_of_the_checkers_pairs(planar):
+    # Four joints: links 1-4 and the satellite against obstacles, links 2-4 against the
+    # satellite, links 3 and 4 against link 1 and link 4 against link 2.
+    assert separation_kinds(4) == ["link1_obstacle", "link2_obstacle", "link3_obstacle", "link4_obstacle",
+                                   "satellite_obstacle", "link2_satellite", "link3_satellite", "link4_satellite",
+                                   "link3_link1", "link4_link1", "link4_link2"]
+    for kind in separation_kinds(planar.n):
+        assert all(name in planar.fn for name in separation_kind_names(kind))
+
+
+@pytest.mark.parametrize("kind", ["link2_obstacle", "satellite_obstacle", "link3_satellite", "link4_link2"])
+def test_the_compiled_separation_block_computes_the_doubles_of_the_symbolic_one(planar, kind):
+    fn = _separation(planar, kind)
+    d = block_derivatives(fn)
+    z, p = random_separation_inputs(planar, kind, 30, 5)
+    lam = np.random.default_rng(6).uniform(0, 1, (30, fn.size1_out(0)))
+    residual, jacobian, hessian = (planar.fn[k] for k in separation_kind_names(kind))
+    for k in range(len(z)):
+        assert np.array_equal(residual(z[k], p[k]), np.asarray(fn(z[k], p[k])).ravel())
+        assert np.array_equal(jacobian(z[k], p[k]), np.asarray(d.jacobian(z[k], p[k])).ravel())
+        assert np.array_equal(hessian(z[k], p[k], lam[k]), np.asarray(d.hessian(z[k], p[k], lam[k])).ravel())
+
+
+def _frame_points(model, kind, sat, q, com):
+    """The moving points of a pair kind and the fixed corners, in the fixed body's frame, from
+    the model's compiled joint positions (independent of moving_groups)."""
+    pts = model.joint_positions(sat, q, com)                            # satellite CoM, joints, tip
+
+    def rot(a):
+        return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+    moving, fixed = kind.split("_")
+    i = int(moving[4:]) if moving.startswith("link") else None
+    if fixed == "obstacle":
+        if i is None:
+            return pts[0] + satellite_corners(model.robot.satellite.size) @ rot(sat).T, None
+        return pts[[i, i + 1]], None
+    if fixed == "satellite":
+        return (pts[[i, i + 1]] - pts[0]) @ rot(sat), satellite_corners(model.robot.satellite.size)
+    j = int(fixed[4:])
+    segment = np.array([[0.0, 0.0], [model.robot.links[j - 1].length, 0.0]])
+    return (pts[[i, i + 1]] - pts[j]) @ rot(sat + q[:j].sum()), segment
+
+
+@pytest.mark.parametrize("kind", ["link1_obstacle", "satellite_obstacle", "link2_satellite", "link4_link1"])
+def test_the_separation_residual_is_each_points_signed_distance_to_the_slab(planar, kind):
+    """Moving points at both waypoints: n·x − b + hw; fixed corners: b − n·x + hw (n = (cos α, sin α))."""
+    n = planar.n
+    fn = _separation(planar, kind)
+    z, p = random_separation_inputs(planar, kind, 10, 7)
+    for zk, pk in zip(z, p):
+        hw, com = pk[0], pk[1:3]
+        a, b = zk[-2], zk[-1]
+        normal = np.array([np.cos(a), np.sin(a)])
+        m0, fixed = _frame_points(planar, kind, zk[n], zk[:n], com)
+        m1, _ = _frame_points(planar, kind, zk[2 * n + 1], zk[n + 1:2 * n + 1], com)
+        if fixed is None:
+            fixed = pk[3:].reshape(2, OBSTACLE_CORNERS).T
+        want = np.concatenate([np.vstack([m0, m1]) @ normal - b + hw, b - fixed @ normal + hw])
+        np.testing.assert_allclose(np.asarray(fn(zk, pk)).ravel(), want, rtol=0, atol=1e-12)
+
+
+def test_the_compiled_separation_derivatives_agree_with_finite_differences(planar):
+    kind = "link4_link2"
+    fn = _separation(planar, kind)
+    d = block_derivatives(fn)
+    residual, jacobian, hessian = (planar.fn[k] for k in separation_kind_names(kind))
+    z, p = random_separation_inputs(planar, kind, 1, 8)
+    z0, p0 = z[0], p[0]
+    m = fn.size1_out(0)
+    lam = np.random.default_rng(9).uniform(0, 1, m)
+    rows, cols = (np.asarray(v) for v in d.jacobian_pattern)
+    hr, hc = (np.asarray(v) for v in d.hessian_pattern)
+
+    def dense_jacobian(zz):
+        out = np.zeros((m, len(z0)))
+        out[rows, cols] = jacobian(zz, p0)
+        return out
+
+    hess_triu = np.zeros((len(z0), len(z0)))
+    hess_triu[hr, hc] = hessian(z0, p0, lam)
+    hess = hess_triu + np.triu(hess_triu, 1).T
+    h = 1e-6
+    for i in range(len(z0)):
+        e = np.zeros(len(z0))
+        e[i] = h
+        fd = (residual(z0 + e, p0) - residual(z0 - e, p0)) / (2 * h)
+        np.testing.assert_allclose(dense_jacobian(z0)[:, i], fd, rtol=0, atol=1e-8)
+        fd2 = lam @ (dense_jacobian(z0 + e) - dense_jacobian(z0 - e)) / (2 * h)
+        np.testing.assert_allclose(hess[:, i], fd2, rtol=0, atol=1e-6)

@@ -17,7 +17,10 @@ from modelgen.settings import (
     NATIVE_UNITS,
     OPT_GROUPS,
     OTHER_KINDS,
+    REFINE_KINDS,
+    REFINE_OPT_MAX_JOINTS,
     RK4_SUBSTEPS,
+    SEPARATION_PREFIX,
     UNIT_FLAGS,
     VERIFY_KINDS,
     opt_group,
@@ -28,12 +31,21 @@ MANIFESTS = sorted((REPO / "generated").glob("*/manifest.json"))
 
 
 def test_opt_group_sends_each_listed_kind_to_its_unit_and_the_rest_to_the_main_one():
-    assert {opt_group(k) for k in VERIFY_KINDS} == {"_verify"}
-    assert {opt_group(k) for k in OTHER_KINDS} == {"_other"}
+    assert {opt_group(k, 3) for k in VERIFY_KINDS} == {"_verify"}
+    assert {opt_group(k, 3) for k in OTHER_KINDS} == {"_other"}
     # What the search calls, and any kind the lists do not name, is compiled at the highest level.
     for kind in ("propagate", "extend_pvm", "sat_rate_map", "tip_pose", "no_such_kind", ""):
-        assert opt_group(kind) == ""
-    assert dict(OPT_GROUPS) == {"": "-O2", "_verify": "-O1", "_other": "-O0", "_lanes": "-O2"}
+        assert opt_group(kind, 3) == ""
+    assert dict(OPT_GROUPS) == {"": "-O2", "_verify": "-O1", "_other": "-O0", "_refine": "-O1", "_lanes": "-O2"}
+
+
+def test_opt_group_sends_the_refinement_blocks_to_their_unit_up_to_the_joint_limit():
+    # The satellite-angle block only up to REFINE_OPT_MAX_JOINTS joints (its Hessian's C grows too
+    # fast to optimise beyond); the separation blocks, which only models up to that count have.
+    for joints in (1, 3, REFINE_OPT_MAX_JOINTS):
+        assert {opt_group(k, joints) for k in REFINE_KINDS} == {"_refine"}
+    assert {opt_group(k, REFINE_OPT_MAX_JOINTS + 1) for k in REFINE_KINDS} == {"_other"}
+    assert opt_group(SEPARATION_PREFIX + "link3_link1_hessian", 3) == "_refine"
 
 
 def test_kind_lists_are_disjoint_and_name_real_planar_functions():
@@ -69,9 +81,11 @@ def test_committed_models_put_each_function_in_its_group_unit(manifest):
     folder, meta = manifest.parent, json.loads(manifest.read_text())
     prefix = meta["functions"]["propagate"]["c_name"][:-len("_propagate")]
     sources = {p.name: p.read_text() for p in folder.glob("*.c")}
+    # Joints only matter for the refinement's blocks, which only planar models (node 2 + 2n) have.
+    joints = (meta["functions"]["propagate"]["inputs"][0][1] - 2) // 2
     for kind, fn in meta["functions"].items():
         where = [name for name, text in sources.items() if f"int {fn['c_name']}_batch(casadi_int" in text]
-        assert where == [f"{prefix}{opt_group(kind)}.c"], (kind, where)
+        assert where == [f"{prefix}{opt_group(kind, joints)}.c"], (kind, where)
 
 
 @pytest.mark.parametrize("manifest", MANIFESTS, ids=[m.parent.name for m in MANIFESTS])
