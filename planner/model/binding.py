@@ -214,6 +214,8 @@ class Model:
     lib: ctypes.CDLL | None = field(default=None, repr=False)   # for kernels with their own binding
     casadi_text: str = field(default="", repr=False)          # the serialised functions, read at load
     _casadi: dict = field(default_factory=dict, repr=False, init=False)   # filled on first use
+    # Functions their users derive from this model's, built once per loaded model (the refinement's blocks).
+    derived: dict = field(default_factory=dict, repr=False, init=False, compare=False)
 
     @property
     def n(self) -> int:

@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from modelgen.nlp_blocks import block_derivatives, satellite_angle_residual
+from modelgen.nlp_blocks import block_derivatives, satellite_angle_residual, separation_kind_names, separation_residual
 from modelgen.settings import REFINE_KINDS
 
 from ..kinematics import TipErrors, satellite_angles, tip_errors
@@ -74,7 +74,7 @@ from ..model import Model
 from ..path.smooth import cosine_resample
 from ..validity import CollisionChecker
 from .nlp import Block, build_solver, sparsity_from_triplets
-from .separation import Pair, pair_separations, waypoint_geometry
+from .separation import pair_separations, waypoint_geometry
 
 __all__ = ["RefineOptions", "RefinementProblem", "Solution", "DEFAULT_SMOOTHNESS_WEIGHT", "objective_hessian"]
 
@@ -132,16 +132,17 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
     return ca.DM(sp, np.tile(A[r, c], n)[order])
 
 
-def _compiled_block(model):
-    """The model's compiled satellite-angle residual and derivatives as CasADi external functions
-    of its library, or None: a model without them, or a library on disk whose functions no longer
-    have the loaded model's sizes, or its values at a probe point (rebuilt since it was loaded;
-    CasADi opens the file anew)."""
-    if not all(k in model.fn for k in REFINE_KINDS):
+def _compiled_block(model, kinds=REFINE_KINDS):
+    """The model's compiled residual and derivatives of one block (the generated ``kinds``: the
+    satellite-angle block's, or a separation block's) as CasADi external functions of its
+    library, or None: a model without them, or a library on disk whose functions no longer have
+    the loaded model's sizes, or its values at a probe point (rebuilt since it was loaded; CasADi
+    opens the file anew)."""
+    if not all(k in model.fn for k in kinds):
         return None
     try:
-        fns = tuple(ca.external(f"{model.robot.c_name}_{k}", str(model.library)) for k in REFINE_KINDS)
-        for kind, f in zip(REFINE_KINDS, fns):
+        fns = tuple(ca.external(f"{model.robot.c_name}_{k}", str(model.library)) for k in kinds)
+        for kind, f in zip(kinds, fns):
             loaded = model.fn[kind]
             sizes_in = [size for _, size in loaded.inputs]
             if ([f.numel_in(i) for i in range(f.n_in())] != sizes_in
@@ -159,9 +160,12 @@ def _dynamics_block(model, n, seg_idx) -> Block:
     """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) per segment, with
     the model's compiled residual and derivatives where it has them (every planar model built by
     this generator)."""
-    fn = satellite_angle_residual(model.casadi("sat_angle_increment"), n)
-    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=_compiled_block(model),
-                 derivatives=block_derivatives(fn))
+    key = ("refine satellite angle",)            # built once per loaded model, as the separation blocks
+    if key not in model.derived:
+        fn = satellite_angle_residual(model.casadi("sat_angle_increment"), n)
+        model.derived[key] = (fn, _compiled_block(model), block_derivatives(fn))
+    fn, compiled, derivatives = model.derived[key]
+    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=compiled, derivatives=derivatives)
 
 
 def _tip_function(model, n, com):
@@ -170,19 +174,24 @@ def _tip_function(model, n, com):
     return ca.Function("tip", [z, p], [model.casadi("tip_pose")(z[n], z[:n], ca.DM(com)) - p])
 
 
-def _separation_function(geom, pair: Pair, n):
-    """(q_k, Θ_k, q_k+1, Θ_k+1, α, b), half width -> the 2m + c inequalities (<= 0) of one triple:
-    the moving points at both waypoints on the near side of the line, the fixed corners on the far
-    side, a slab of 2 half_width between."""
-    z, hw = ca.SX.sym("z", 2 * (n + 1) + 2), ca.SX.sym("hw")
-    w = n + 1
-    pts = [geom(z[k * w + n], z[k * w:k * w + n])[:, pair.columns.tolist()] for k in (0, 1)]
-    p = ca.horzcat(*pts)
-    a, b = z[2 * w], z[2 * w + 1]
-    c, s = ca.cos(a), ca.sin(a)
-    near = (c * p[0, :] + s * p[1, :]).T - b + hw
-    far = b - (c * ca.DM(pair.fixed[:, 0]) + s * ca.DM(pair.fixed[:, 1])) + hw
-    return ca.Function("separation", [z, hw], [ca.vertcat(near, far)])
+@dataclass(frozen=True)
+class _SeparationKind:
+    """One kind of collision pair's block: its SX function, derivatives and compiled form."""
+    fn: object
+    derivatives: object
+    compiled: tuple | None
+
+
+def _separation_kind(model, kind: str) -> _SeparationKind:
+    """The block of a pair kind, built once per loaded model (about 8 ms each) and kept with it:
+    its parameters carry everything that differs between scenarios."""
+    key = ("refine separation", kind)
+    if key not in model.derived:
+        fn = separation_residual(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                                 model.robot.satellite.size, kind)
+        model.derived[key] = _SeparationKind(fn, block_derivatives(fn),
+                                             _compiled_block(model, separation_kind_names(kind)))
+    return model.derived[key]
 
 
 class RefinementProblem:
@@ -222,8 +231,7 @@ class RefinementProblem:
         self.dyn = _dynamics_block(model, n, self.seg_idx)
         tip = _tip_function(model, n, self.com)
         self.tip = Block(tip, np.arange(nw - w, nw)[None, :], target[None, :], derivatives=block_derivatives(tip))
-        self.sep_fns = [_separation_function(self.geom, pr, n) for pr in self.pairs]
-        self._sep_derivatives = {}      # pair index -> its block's derivatives, derived once when first active
+        self._sep_kinds: dict = {}      # pair kind -> its block's functions, when first active
 
     def clearances(self, sat: np.ndarray, q: np.ndarray):
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
@@ -273,13 +281,15 @@ class RefinementProblem:
         nw = self.nw
         nx = nw + 2 * sum(counts)
         blocks, off = [self.dyn, self.tip], nw
-        for i, (fn, ks, cnt, hw) in enumerate(zip(self.sep_fns, self.active, counts, self.half_width)):
+        for pair, ks, cnt, hw in zip(self.pairs, self.active, counts, self.half_width):
             if cnt:
                 lines_idx = off + 2 * np.arange(cnt)[:, None] + np.arange(2)[None, :]
-                if i not in self._sep_derivatives:
-                    self._sep_derivatives[i] = block_derivatives(fn)
-                blocks.append(Block(fn, np.hstack([self.seg_idx[ks], lines_idx]), hw[ks][:, None],
-                                    derivatives=self._sep_derivatives[i]))
+                if pair.kind not in self._sep_kinds:
+                    self._sep_kinds[pair.kind] = _separation_kind(self.model, pair.kind)
+                sk = self._sep_kinds[pair.kind]
+                par = np.column_stack([hw[ks], np.tile(np.concatenate([self.com, pair.parameters]), (cnt, 1))])
+                blocks.append(Block(sk.fn, np.hstack([self.seg_idx[ks], lines_idx]), par,
+                                    compiled=sk.compiled, derivatives=sk.derivatives))
                 off += 2 * cnt
         hess_obj = objective_hessian(self.q_plan, self.n, self.options.smoothness, self.w, nx)
         x_ref = np.concatenate([self.w_plan, np.zeros(nx - nw)])

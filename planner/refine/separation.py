@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from modelgen.nlp_blocks import moving_groups
+
 from ..model import Model
 from ..validity import CollisionChecker
 from ..validity.geometry import box_corners
@@ -26,11 +28,12 @@ class Pair:
     name: str
     columns: np.ndarray       # columns of the per-waypoint point matrix (the moving body's points)
     fixed: np.ndarray         # (c, 2) the fixed body's corners in that frame
+    kind: str = ""            # its kind of separation block (modelgen.nlp_blocks.separation_kinds)
 
-
-def _rot_inv(c, s, x, y):
-    """R(angle)ᵀ (x, y) for cos/sin c, s."""
-    return c * x + s * y, -s * x + c * y
+    @property
+    def parameters(self) -> np.ndarray:
+        """The block's parameters after (half width, CoM): an obstacle's corners, x then y."""
+        return self.fixed.T.ravel() if self.kind.endswith("_obstacle") else np.zeros(0)
 
 
 def waypoint_geometry(model: Model, checker: CollisionChecker, com):
@@ -38,47 +41,23 @@ def waypoint_geometry(model: Model, checker: CollisionChecker, com):
     collision pairs (mirroring CollisionChecker/the compiled kernel) as Pair rows."""
     n = model.n
     sat, q = ca.SX.sym("sat"), ca.SX.sym("q", n)
-    pts = model.casadi("joint_positions")(sat, q, ca.DM(com))       # (n+2) x 2: sat CoM, joints, tip
-    xs, ys = [pts[i, 0] for i in range(n + 2)], [pts[i, 1] for i in range(n + 2)]
-    cols_x, cols_y, pairs = [], [], []
-
-    def add(x_list, y_list):
-        start = len(cols_x)
-        cols_x.extend(x_list)
-        cols_y.extend(y_list)
-        return np.arange(start, len(cols_x))
-
-    link_cols = [add([xs[i], xs[i + 1]], [ys[i], ys[i + 1]]) for i in range(1, n + 1)]   # links 1..n
-    cs, ss = ca.cos(sat), ca.sin(sat)
-    half = np.asarray(checker.satellite_half, dtype=float)
-    local = box_corners(np.zeros(2), 1.0, 0.0, half)                 # (4, 2) satellite frame
-    sat_cols = add([xs[0] + cs * cx - ss * cy for cx, cy in local],
-                   [ys[0] + ss * cx + cs * cy for cx, cy in local])
+    groups = moving_groups(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                           model.robot.satellite.size, sat, q, ca.DM(com))
+    cols_x, cols_y, columns = [], [], {}
+    for g in groups:
+        columns[g.kind] = np.arange(len(cols_x), len(cols_x) + len(g.x))
+        cols_x.extend(g.x)
+        cols_y.extend(g.y)
     obstacles = box_corners(np.asarray(checker.obstacle_center), np.asarray(checker.obstacle_cos),
                             np.asarray(checker.obstacle_sin), np.asarray(checker.inflated_half))
+    pairs = []
     for m, corners in enumerate(obstacles):
-        for i in range(n):
-            pairs.append(Pair(f"link{i + 1}-obstacle{m + 1}", link_cols[i], corners))
-        pairs.append(Pair(f"satellite-obstacle{m + 1}", sat_cols, corners))
-    for i in range(2, n + 1):                                        # links 2..n vs the satellite box
-        px, py = [], []
-        for p in (i, i + 1):
-            a, b = _rot_inv(cs, ss, xs[p] - xs[0], ys[p] - ys[0])
-            px.append(a)
-            py.append(b)
-        pairs.append(Pair(f"link{i}-satellite", add(px, py), local))
-    phi = sat
-    for i in range(1, n + 1):                                        # link j in link i's frame, j >= i + 2
-        phi = phi + q[i - 1]
-        ci, si = ca.cos(phi), ca.sin(phi)
-        segment = np.array([[0.0, 0.0], [model.robot.links[i - 1].length, 0.0]])
-        for j in range(i + 2, n + 1):
-            px, py = [], []
-            for p in (j, j + 1):
-                a, b = _rot_inv(ci, si, xs[p] - xs[i], ys[p] - ys[i])
-                px.append(a)
-                py.append(b)
-            pairs.append(Pair(f"link{j}-link{i}", add(px, py), segment))
+        for i in range(1, n + 1):
+            pairs.append(Pair(f"link{i}-obstacle{m + 1}", columns[f"link{i}_obstacle"], corners, f"link{i}_obstacle"))
+        pairs.append(Pair(f"satellite-obstacle{m + 1}", columns["satellite_obstacle"], corners, "satellite_obstacle"))
+    for g in groups:
+        if g.fixed is not None:                 # links against the satellite box, links against links
+            pairs.append(Pair(g.kind.replace("_", "-"), columns[g.kind], g.fixed, g.kind))
     fn = ca.Function("waypoint_points", [sat, q], [ca.vertcat(ca.horzcat(*cols_x), ca.horzcat(*cols_y))])
     return fn, pairs
 

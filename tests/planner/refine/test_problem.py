@@ -222,3 +222,53 @@ def test_the_refinement_uses_the_compiled_block(setup):
     problem = RefinementProblem(ctx.model, _goal(ctx, q), ctx.reference, q, ctx.sat0, ctx.com,
                                 RefineOptions.from_settings(ctx.settings))
     assert problem.dyn.compiled is not None
+
+
+def test_the_refinement_uses_the_compiled_separation_blocks(setup):
+    ctx, q = setup
+    problem = _problem(ctx, q)
+    problem.solve()
+    assert problem._sep_kinds, "no separation triple was screened in"
+    assert all(kind.compiled is not None for kind in problem._sep_kinds.values())
+
+
+def _with_constant_corners(geom, pair, n):
+    """A pair's separation inequalities written with the system CoM (folded into geom) and the
+    fixed corners as constants: the formulation the parametric blocks replaced."""
+    z, hw = ca.SX.sym("z", 2 * (n + 1) + 2), ca.SX.sym("hw")
+    w = n + 1
+    p = ca.horzcat(*[geom(z[k * w + n], z[k * w:k * w + n])[:, pair.columns.tolist()] for k in (0, 1)])
+    c, s = ca.cos(z[2 * w]), ca.sin(z[2 * w])
+    near = (c * p[0, :] + s * p[1, :]).T - z[2 * w + 1] + hw
+    far = z[2 * w + 1] - (c * ca.DM(pair.fixed[:, 0]) + s * ca.DM(pair.fixed[:, 1])) + hw
+    return ca.Function("constant", [z, hw], [ca.vertcat(near, far)])
+
+
+@pytest.mark.parametrize("scenario", ["scenario_a", "scenario_b"])
+def test_the_parametric_separation_blocks_compute_the_doubles_of_constant_corners(scenario):
+    """The CoM and an obstacle's corners as parameters (one compiled block per pair kind serves
+    every scenario) give the same doubles, values and derivatives, as the same graph with them
+    as constants, for every pair of the scenario."""
+    from modelgen.nlp_blocks import block_derivatives
+    from planner.refine.problem import _separation_kind
+
+    sc = load_scenario(ROOT / "params" / "scenarios" / f"{scenario}.toml")
+    ctx = PlanningContext.build(sc, load_model(sc.robot.path))
+    problem = _problem(ctx, ctx.start_q + np.linspace(0.0, 1.0, 5)[:, None] * 0.1)
+    n, rng = ctx.model.n, np.random.default_rng(3)
+    for pair in problem.pairs:
+        constant = _with_constant_corners(problem.geom, pair, n)
+        dc = block_derivatives(constant)
+        kind = _separation_kind(ctx.model, pair.kind)
+        assert kind.derivatives.jacobian_pattern == dc.jacobian_pattern, pair.name
+        assert kind.derivatives.hessian_pattern == dc.hessian_pattern, pair.name
+        for _ in range(5):
+            z = np.concatenate([rng.uniform(-2, 2, 2 * (n + 1)), [rng.uniform(-3, 3), rng.normal()]])
+            hw = rng.uniform(0, 0.01)
+            lam = rng.uniform(0, 1, constant.size1_out(0))
+            par = np.concatenate([[hw], ctx.com, pair.parameters])
+            for got, want in ((kind.fn(z, par), constant(z, hw)),
+                              (kind.derivatives.jacobian(z, par), dc.jacobian(z, hw)),
+                              (kind.derivatives.hessian(z, par, lam), dc.hessian(z, hw, lam)),
+                              (kind.compiled[2](z, par, lam), dc.hessian(z, hw, lam))):
+                assert np.array_equal(np.asarray(got).ravel(), np.asarray(want).ravel()), pair.name

@@ -142,15 +142,15 @@ def test_refine_path_on_scenario_b(run_b):
     assert_collision_free(model, sc, com, sat, refined.q)
 
 
-def test_the_compiled_satellite_angle_block_refines_to_the_same_doubles(run_b):
-    """The model's compiled satellite-angle block (modelgen.nlp_blocks) against CasADi's own
-    evaluation of the same SX functions (a model without the compiled kinds): the same path."""
-    from modelgen.settings import REFINE_KINDS
-
+def test_the_compiled_blocks_refine_to_the_same_doubles(run_b):
+    """The model's compiled satellite-angle and separation blocks (modelgen.nlp_blocks) against
+    CasADi's own evaluation of the same SX functions (a model without the compiled kinds): the
+    same path."""
     result, com, refined = run_b
     sc, model = result.scenario, result.model
-    assert all(k in model.fn for k in REFINE_KINDS)
-    symbolic = dataclasses.replace(model, fn={k: f for k, f in model.fn.items() if k not in REFINE_KINDS})
+    compiled = [k for k in model.fn if k.startswith("refine_")]
+    assert "refine_sat_angle_hessian" in compiled and "refine_sep_link3_link1_hessian" in compiled
+    symbolic = dataclasses.replace(model, fn={k: f for k, f in model.fn.items() if k not in compiled})
     again = refine_path(symbolic, sc, result.delivered_q, sc.start.sat_angle, com)
     assert refined.delivered and again.delivered
     assert np.array_equal(refined.q, again.q) and np.array_equal(refined.sat_angle, again.sat_angle)
