@@ -214,7 +214,7 @@ class RefinementProblem:
         self.w = self.n + 1
         self.nw = self.w * self.K
         self.sat_plan = satellite_angles(model, sat0, self.q_plan)
-        self.geom, self.pairs = waypoint_geometry(model, reference, self.com)
+        self.geom, self.pairs = waypoint_geometry(model, reference)
         self.geom_k = self.geom.map(self.K)
         self.segs = np.arange(self.K - 1)
         self.seg_idx = self.segs[:, None] * self.w + np.arange(2 * self.w)[None, :]   # waypoints k, k+1
@@ -236,7 +236,7 @@ class RefinementProblem:
     def clearances(self, sat: np.ndarray, q: np.ndarray):
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
         P = self.geom.size2_out(0)
-        num = np.asarray(self.geom_k(sat[None, :], q.T)).reshape(2, self.K, P).transpose(1, 0, 2)   # (K, 2, P)
+        num = np.asarray(self.geom_k(sat[None, :], q.T, self.com)).reshape(2, self.K, P).transpose(1, 0, 2)  # (K, 2, P)
         return pair_separations(num, self.pairs, self.segs)
 
     def _screen(self) -> None:

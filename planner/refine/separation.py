@@ -20,7 +20,7 @@ from ..model import Model
 from ..validity import CollisionChecker
 from ..validity.geometry import box_corners
 
-__all__ = ["Pair", "waypoint_geometry", "separations", "pair_separations", "segment_points"]
+__all__ = ["Pair", "waypoint_points", "waypoint_geometry", "separations", "pair_separations", "segment_points"]
 
 
 @dataclass(frozen=True)
@@ -36,29 +36,40 @@ class Pair:
         return self.fixed.T.ravel() if self.kind.endswith("_obstacle") else np.zeros(0)
 
 
-def waypoint_geometry(model: Model, checker: CollisionChecker, com):
-    """A casadi.Function (Θ, q) -> 2 x P matrix of all moving points of one waypoint, and the
-    collision pairs (mirroring CollisionChecker/the compiled kernel) as Pair rows."""
-    n = model.n
-    sat, q = ca.SX.sym("sat"), ca.SX.sym("q", n)
-    groups = moving_groups(model.casadi("joint_positions"), [link.length for link in model.robot.links],
-                           model.robot.satellite.size, sat, q, ca.DM(com))
-    cols_x, cols_y, columns = [], [], {}
-    for g in groups:
-        columns[g.kind] = np.arange(len(cols_x), len(cols_x) + len(g.x))
-        cols_x.extend(g.x)
-        cols_y.extend(g.y)
+def waypoint_points(model: Model):
+    """A casadi.Function (Θ, q, system CoM) -> 2 x P matrix of all moving points of one waypoint
+    (:func:`modelgen.nlp_blocks.moving_groups`, one group after another), and the columns of each
+    pair kind's group; built once per loaded model."""
+    key = ("refine waypoint points",)
+    if key not in model.derived:
+        sat, q, com = ca.SX.sym("sat"), ca.SX.sym("q", model.n), ca.SX.sym("com", 2)
+        groups = moving_groups(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                               model.robot.satellite.size, sat, q, com)
+        cols_x, cols_y, columns = [], [], {}
+        for g in groups:
+            columns[g.kind] = np.arange(len(cols_x), len(cols_x) + len(g.x))
+            cols_x.extend(g.x)
+            cols_y.extend(g.y)
+        fn = ca.Function("waypoint_points", [sat, q, com], [ca.vertcat(ca.horzcat(*cols_x), ca.horzcat(*cols_y))])
+        fixed = {g.kind: g.fixed for g in groups if g.fixed is not None}
+        model.derived[key] = (fn, columns, fixed)
+    return model.derived[key]
+
+
+def waypoint_geometry(model: Model, checker: CollisionChecker):
+    """:func:`waypoint_points` of the model, and the collision pairs (mirroring CollisionChecker
+    and the compiled kernel) as Pair rows: for each obstacle its links and the satellite, then
+    links against the satellite box, then links against links."""
+    fn, columns, fixed = waypoint_points(model)
     obstacles = box_corners(np.asarray(checker.obstacle_center), np.asarray(checker.obstacle_cos),
                             np.asarray(checker.obstacle_sin), np.asarray(checker.inflated_half))
     pairs = []
     for m, corners in enumerate(obstacles):
-        for i in range(1, n + 1):
+        for i in range(1, model.n + 1):
             pairs.append(Pair(f"link{i}-obstacle{m + 1}", columns[f"link{i}_obstacle"], corners, f"link{i}_obstacle"))
         pairs.append(Pair(f"satellite-obstacle{m + 1}", columns["satellite_obstacle"], corners, "satellite_obstacle"))
-    for g in groups:
-        if g.fixed is not None:                 # links against the satellite box, links against links
-            pairs.append(Pair(g.kind.replace("_", "-"), columns[g.kind], g.fixed, g.kind))
-    fn = ca.Function("waypoint_points", [sat, q], [ca.vertcat(ca.horzcat(*cols_x), ca.horzcat(*cols_y))])
+    for kind, corners in fixed.items():         # links against the satellite box, links against links
+        pairs.append(Pair(kind.replace("_", "-"), columns[kind], corners, kind))
     return fn, pairs
 
 

@@ -232,12 +232,12 @@ def test_the_refinement_uses_the_compiled_separation_blocks(setup):
     assert all(kind.compiled is not None for kind in problem._sep_kinds.values())
 
 
-def _with_constant_corners(geom, pair, n):
+def _with_constant_corners(geom, com, pair, n):
     """A pair's separation inequalities written with the system CoM (folded into geom) and the
     fixed corners as constants: the formulation the parametric blocks replaced."""
     z, hw = ca.SX.sym("z", 2 * (n + 1) + 2), ca.SX.sym("hw")
     w = n + 1
-    p = ca.horzcat(*[geom(z[k * w + n], z[k * w:k * w + n])[:, pair.columns.tolist()] for k in (0, 1)])
+    p = ca.horzcat(*[geom(z[k * w + n], z[k * w:k * w + n], ca.DM(com))[:, pair.columns.tolist()] for k in (0, 1)])
     c, s = ca.cos(z[2 * w]), ca.sin(z[2 * w])
     near = (c * p[0, :] + s * p[1, :]).T - z[2 * w + 1] + hw
     far = z[2 * w + 1] - (c * ca.DM(pair.fixed[:, 0]) + s * ca.DM(pair.fixed[:, 1])) + hw
@@ -257,7 +257,7 @@ def test_the_parametric_separation_blocks_compute_the_doubles_of_constant_corner
     problem = _problem(ctx, ctx.start_q + np.linspace(0.0, 1.0, 5)[:, None] * 0.1)
     n, rng = ctx.model.n, np.random.default_rng(3)
     for pair in problem.pairs:
-        constant = _with_constant_corners(problem.geom, pair, n)
+        constant = _with_constant_corners(problem.geom, ctx.com, pair, n)
         dc = block_derivatives(constant)
         kind = _separation_kind(ctx.model, pair.kind)
         assert kind.derivatives.jacobian_pattern == dc.jacobian_pattern, pair.name

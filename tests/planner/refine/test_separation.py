@@ -75,7 +75,8 @@ def geometry():
     model = load_model(sc.robot.path)
     checker = CollisionChecker.for_scenario(sc)
     com = model.system_com(sc.start.sat_angle, np.array(sc.start.joints))
-    fn, pairs = waypoint_geometry(model, checker, com)
+    points, pairs = waypoint_geometry(model, checker)
+    fn = lambda sat, q: points(sat, q, com)                              # noqa: E731
     return sc, model, checker, com, fn, {p.name: p for p in pairs}
 
 
