@@ -45,7 +45,7 @@ def kernel_sources(robot) -> list[Path]:
     """The hand-written C compiled beside a robot's generated code."""
     if robot.kind == "planar":
         return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
-                                            "lanes.c")]
+                                            "lanes.c", "separation.c")]
     return [KERNELS / "collision3d.c"]
 
 

@@ -1,4 +1,5 @@
-/* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, lanes.c, collision3d.c).
+/* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, lanes.c, separation.c,
+   collision3d.c).
    Included after the generated model_config.h, which defines SR_FN(kind) (the robot's function
    names), SR_SZ(kind, what) (their work-array sizes), SR_NJ, SR_SUBSTEPS, SR_LANES and
    SR_HAS_LANES (lanes.c). */
@@ -21,6 +22,11 @@ SR_EXPORT int SR_FN(valid_configurations)(casadi_int n, const double* cfg, const
 SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* com, const double* limits,
                                              const double* obstacles, casadi_int n_obst, const double* sat_half,
                                              double* out);
+
+/* separation.c: per row, the max-margin separating line (alpha, b) of m moving points and c fixed
+   corners and the hulls' gap (the refinement's initial lines and screening). */
+SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const double* moving,
+                                 const double* fixed, double* alpha, double* b, double* gap);
 
 /* shoot.c: torques of `steps` propagations from x0 that bring (θ, θ̇) to target's (birrt-shoot). */
 SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double* scale, const double* umax,

@@ -237,7 +237,7 @@ class RefinementProblem:
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
         P = self.geom.size2_out(0)
         num = np.asarray(self.geom_k(sat[None, :], q.T, self.com)).reshape(2, self.K, P).transpose(1, 0, 2)  # (K, 2, P)
-        return pair_separations(num, self.pairs, self.segs)
+        return pair_separations(num, self.pairs, self.segs, self.model)
 
     def _screen(self) -> None:
         """The initial active set (triples nearer than screen_distance), their lines, slab widths."""

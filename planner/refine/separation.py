@@ -9,6 +9,7 @@ the satellite frame, link j against link i in link i's frame.
 """
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import casadi as ca
@@ -20,7 +21,8 @@ from ..model import Model
 from ..validity import CollisionChecker
 from ..validity.geometry import box_corners
 
-__all__ = ["Pair", "waypoint_points", "waypoint_geometry", "separations", "pair_separations", "segment_points"]
+__all__ = ["Pair", "waypoint_points", "waypoint_geometry", "separations", "pair_separations", "compiled_separations",
+           "segment_points"]
 
 
 @dataclass(frozen=True)
@@ -138,22 +140,49 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
     return np.arctan2(nrm[:, 1], nrm[:, 0]), 0.5 * (hi_n + lo_n), gap
 
 
-def pair_separations(points: np.ndarray, pairs: list[Pair], ks: np.ndarray) -> list[tuple]:
+def compiled_separations(model: Model | None):
+    """The model's compiled :func:`separations` (``modelgen/kernels/separation.c``, the same
+    doubles), as a function of (moving (T, m, 2), fixed (T, c, 2)), or None (a model without it)."""
+    try:
+        fn = model.lib[f"{model.robot.c_name}_separations"] if model is not None and model.lib is not None else None
+    except AttributeError:
+        return None
+    if fn is None:
+        return None
+    fn.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 5
+    fn.restype = ctypes.c_int
+
+    def run(moving, fixed):
+        moving, fixed = np.ascontiguousarray(moving, dtype=float), np.ascontiguousarray(fixed, dtype=float)
+        T, m, c = moving.shape[0], moving.shape[1], fixed.shape[1]
+        if fixed.shape[0] != T or moving.shape[2] != 2 or fixed.shape[2] != 2:
+            raise ValueError(f"separations: moving {moving.shape} and fixed {fixed.shape} do not match")
+        out = np.empty((3, T))
+        if fn(T, m, c, moving.ctypes.data, fixed.ctypes.data, out[0].ctypes.data, out[1].ctypes.data,
+              out[2].ctypes.data) != 0:
+            return separations(moving, fixed)           # sizes the kernel does not take
+        return out[0], out[1], out[2]
+
+    return run
+
+
+def pair_separations(points: np.ndarray, pairs: list[Pair], ks: np.ndarray, model: Model | None = None) -> list[tuple]:
     """Per pair, :func:`separations` of its moving points at waypoints k and k+1 (k in ks) from its
-    fixed corners; the pairs of one shape in one call.  Each row is computed on its own (two-term
-    sums, per-row minima), so the numbers are those of one call per pair; the fixed corners are
-    stacked rather than broadcast, so a NumPy whose einsum fused multiply-adds for contiguous
-    operands only could differ in the last bit (tests/planner/refine/test_separation.py checks
-    the identity)."""
+    fixed corners; the pairs of one shape in one call, compiled where the model has the kernel.
+    Each row is computed on its own (two-term sums, per-row minima), so the numbers are those of
+    one call per pair; the fixed corners are stacked rather than broadcast, so a NumPy whose einsum
+    fused multiply-adds for contiguous operands only could differ in the last bit
+    (tests/planner/refine/test_separation.py checks the identity, and the kernel's)."""
     groups: dict = {}
     for i, pr in enumerate(pairs):
         groups.setdefault((len(pr.columns), len(pr.fixed)), []).append(i)
     out: list = [None] * len(pairs)
     T = len(ks)
+    separate = compiled_separations(model) or separations
     for members in groups.values():
         moving = np.concatenate([segment_points(points, pairs[i], ks) for i in members])
         fixed = np.concatenate([np.broadcast_to(pairs[i].fixed, (T,) + pairs[i].fixed.shape) for i in members])
-        alpha, b, gap = separations(moving, fixed)
+        alpha, b, gap = separate(moving, fixed)
         for j, i in enumerate(members):
             rows = slice(j * T, (j + 1) * T)
             out[i] = (alpha[rows], b[rows], gap[rows])

@@ -152,3 +152,43 @@ def test_the_pairs_of_one_shape_in_one_call_give_each_pairs_own_numbers(geometry
         alone = separations(segment_points(points, pr, ks), pr.fixed)
         for a, g in zip(alone, grouped):
             assert np.array_equal(a, g), pr.name
+    # The model's compiled kernel (modelgen/kernels/separation.c): the same doubles again.
+    for pr, grouped in zip(listed, pair_separations(points, listed, ks, model)):
+        alone = separations(segment_points(points, pr, ks), pr.fixed)
+        for a, g in zip(alone, grouped):
+            assert np.array_equal(a, g), pr.name
+
+
+def _point_sets(rng, rows, m, c):
+    """Moving and fixed point sets, apart, touching and overlapping, with repeated and rounded points."""
+    scale = rng.choice([0.05, 1.0, 3.0], size=(rows, 1, 1))
+    moving = rng.normal(size=(rows, m, 2)) * scale
+    fixed = rng.normal(size=(rows, c, 2)) * scale + rng.normal(size=(rows, 1, 2)) * 2 * scale
+    fixed[::5] = fixed[::5].round(1)
+    moving[::7, 1] = moving[::7, 0]                             # a zero-length segment
+    fixed[::9] = moving[::9, :1] + UNIT_SQUARE[:c] if c <= 4 else fixed[::9]     # a shared corner: touching
+    return moving, fixed
+
+
+@pytest.mark.parametrize("m, c", [(4, 4), (8, 4), (4, 2), (2, 2), (3, 5), (16, 16)])
+def test_the_compiled_separations_are_numpys_bit_for_bit(geometry, m, c):
+    from planner.refine.separation import compiled_separations
+
+    model = geometry[1]
+    compiled = compiled_separations(model)
+    assert compiled is not None
+    moving, fixed = _point_sets(np.random.default_rng(m * 31 + c), 400, m, c)
+    for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
+        assert np.array_equal(a, k)
+
+
+def test_the_compiled_separations_leave_sizes_it_does_not_take_to_numpy(geometry):
+    from planner.refine.separation import compiled_separations
+
+    compiled = compiled_separations(geometry[1])
+    moving, fixed = _point_sets(np.random.default_rng(4), 20, 17, 4)         # 17 points: beyond the kernel's 16
+    for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
+        assert np.array_equal(a, k)
+    with pytest.raises(ValueError, match="do not match"):
+        compiled(moving, fixed[:10])
+    assert compiled_separations(None) is None
