@@ -107,31 +107,37 @@ def _rot_inv(c, s, x, y):
     return c * x + s * y, -s * x + c * y
 
 
-def moving_groups(joint_positions: ca.Function, link_lengths, satellite_size, sat, q, com) -> list[MovingGroup]:
+def moving_groups(joint_positions: ca.Function, link_lengths, satellite_size, sat, q, com,
+                  kinds=None) -> list[MovingGroup]:
     """The moving bodies of every collision pair kind at one waypoint (Θ, q), system CoM ``com``,
     in this order: links 1..n and the satellite's corners in the inertial frame (against the
     obstacles), links 2..n in the satellite frame (against its box), link j in link i's frame
-    for j >= i + 2 (against link i's segment).  The pairs mirror the collision checker's."""
+    for j >= i + 2 (against link i's segment).  The pairs mirror the collision checker's.  With
+    ``kinds``, only those groups (the same expressions: SX arithmetic from Python is slow)."""
     n = len(link_lengths)
+    wanted = set(separation_kinds(n) if kinds is None else kinds)
     pts = joint_positions(sat, q, com)                               # (n+2) x 2: sat CoM, joints, tip
     xs, ys = [pts[i, 0] for i in range(n + 2)], [pts[i, 1] for i in range(n + 2)]
     groups = [MovingGroup(f"link{i}_obstacle", [xs[i], xs[i + 1]], [ys[i], ys[i + 1]], None)
-              for i in range(1, n + 1)]
+              for i in range(1, n + 1) if f"link{i}_obstacle" in wanted]
     cs, ss = ca.cos(sat), ca.sin(sat)
     local = satellite_corners(satellite_size)
-    groups.append(MovingGroup("satellite_obstacle", [xs[0] + cs * cx - ss * cy for cx, cy in local],
-                              [ys[0] + ss * cx + cs * cy for cx, cy in local], None))
+    if "satellite_obstacle" in wanted:
+        groups.append(MovingGroup("satellite_obstacle", [xs[0] + cs * cx - ss * cy for cx, cy in local],
+                                  [ys[0] + ss * cx + cs * cy for cx, cy in local], None))
     for i in range(2, n + 1):
-        px, py = zip(*(_rot_inv(cs, ss, xs[p] - xs[0], ys[p] - ys[0]) for p in (i, i + 1)))
-        groups.append(MovingGroup(f"link{i}_satellite", list(px), list(py), local))
+        if f"link{i}_satellite" in wanted:
+            px, py = zip(*(_rot_inv(cs, ss, xs[p] - xs[0], ys[p] - ys[0]) for p in (i, i + 1)))
+            groups.append(MovingGroup(f"link{i}_satellite", list(px), list(py), local))
     phi = sat
     for i in range(1, n + 1):
         phi = phi + q[i - 1]
         ci, si = ca.cos(phi), ca.sin(phi)
         segment = np.array([[0.0, 0.0], [float(link_lengths[i - 1]), 0.0]])
         for j in range(i + 2, n + 1):
-            px, py = zip(*(_rot_inv(ci, si, xs[p] - xs[i], ys[p] - ys[i]) for p in (j, j + 1)))
-            groups.append(MovingGroup(f"link{j}_link{i}", list(px), list(py), segment))
+            if f"link{j}_link{i}" in wanted:
+                px, py = zip(*(_rot_inv(ci, si, xs[p] - xs[i], ys[p] - ys[i]) for p in (j, j + 1)))
+                groups.append(MovingGroup(f"link{j}_link{i}", list(px), list(py), segment))
     return groups
 
 
@@ -154,13 +160,14 @@ def separation_residual(joint_positions: ca.Function, link_lengths, satellite_si
     n(α)·x = b, the fixed corners on the far side, a slab of twice the half width between."""
     n = len(link_lengths)
     w = n + 1
-    index = separation_kinds(n).index(kind)
+    if kind not in separation_kinds(n):
+        raise ValueError(f"no separation kind {kind!r} for {n} joints")
     obstacle = kind.endswith("_obstacle")
     z = ca.SX.sym("z", 2 * w + 2)
     p = ca.SX.sym("p", 3 + (2 * OBSTACLE_CORNERS if obstacle else 0))
     hw, com = p[0], p[1:3]
-    at = [moving_groups(joint_positions, link_lengths, satellite_size, z[k * w + n], z[k * w:k * w + n], com)[index]
-          for k in (0, 1)]
+    at = [moving_groups(joint_positions, link_lengths, satellite_size, z[k * w + n], z[k * w:k * w + n], com,
+                        [kind])[0] for k in (0, 1)]
     px, py = ca.vertcat(*at[0].x, *at[1].x), ca.vertcat(*at[0].y, *at[1].y)
     if obstacle:
         fx, fy = p[3:3 + OBSTACLE_CORNERS], p[3 + OBSTACLE_CORNERS:]
