@@ -9,7 +9,8 @@ evaluate (MX: ~30 ms per Hessian) than the solve itself.  The objective is a qua
 ½ (x − x_ref)ᵀ H (x − x_ref).
 
 A block may also bring compiled functions of its residual and derivatives (the model's
-satellite-angle block, :mod:`modelgen.nlp_blocks`), loaded from the model's library as CasADi
+satellite-angle and separation blocks, :mod:`modelgen.nlp_blocks`; those of a block with
+parameters take them too), loaded from the model's library as CasADi
 external functions and mapped over its instances: evaluated in compiled code instead of CasADi's
 virtual machine, with no Python in the loop; they compute the same doubles as the SX functions
 they were generated from.

@@ -48,8 +48,11 @@ the few entries of x it touches (two waypoints, one line), mapped over its insta
 Jacobian and Lagrangian Hessian derived once on the small function and scattered into the sparse
 global matrices (passed to nlpsol as jac_g and hess_lag).  CasADi's generic derivatives of the
 whole problem cost more to build (SX: seconds) or to evaluate (MX: ~30 ms per Hessian) than the
-solve itself.  Typical size for K = 200 points: 800 waypoint variables, 100-400 screened triples
-(2 line variables and 6-12 inequalities each), 20-35 IPOPT iterations, 0.2-0.8 s.
+solve itself.  The satellite-angle block and every kind of separation block are compiled into
+the model (:mod:`modelgen.nlp_blocks`) and evaluated there.  Typical size for K = 200 points:
+800 waypoint variables, 100-400 screened triples (2 line variables and 6-12 inequalities each),
+20-35 IPOPT iterations; the whole refinement stage took 0.15 s a plan on Scenario A and 0.3 s on
+B (`spacerrt bench-plan`, 8 seeds at 10,000 iterations).
 
 After the solve the path is judged independently of the NLP: satellite angles re-integrated by
 :func:`planner.kinematics.satellite_angles`, tip errors by :func:`planner.kinematics.tip_errors`, and
