@@ -54,7 +54,7 @@ REFINE_OPT_MAX_JOINTS = 5
 """Planar models with more joints get no compiled separation blocks (the refinement evaluates them
 in CasADi's virtual machine) and keep the satellite-angle block in the -O0 unit: the C of both
 grows fast with the joints.  A 10-joint model with both took 104 s to generate and compile
-instead of 18.5 s; a 5-joint one takes 6.3 s instead of 2.4 s."""
+instead of 18.5 s; a 5-joint one takes 6.3-6.5 s instead of 2.4 s."""
 
 
 def opt_group(kind: str, joints: int) -> str:

@@ -23,10 +23,11 @@ SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* co
                                              const double* obstacles, casadi_int n_obst, const double* sat_half,
                                              double* out);
 
-/* separation.c: per row, the max-margin separating line (alpha, b) of m moving points and c fixed
-   corners and the hulls' gap (the refinement's initial lines and screening). */
+/* separation.c: per row, the max-margin separating line (unit normal, offset b) of m moving points
+   and c fixed corners and the hulls' gap (the refinement's initial lines and screening). */
 SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const double* moving,
-                                 const double* fixed, double* alpha, double* b, double* gap);
+                                 const double* fixed, double* normal_x, double* normal_y, double* b,
+                                 double* gap);
 
 /* shoot.c: torques of `steps` propagations from x0 that bring (θ, θ̇) to target's (birrt-shoot). */
 SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double* scale, const double* umax,

@@ -7,8 +7,10 @@
    (every pair of points, which includes the hull's edges); the separating-axis test runs over
    both normals of every such segment.  Where the hulls are apart the line's normal points from
    the closest moving point to the closest fixed one; where they overlap it is the axis of least
-   penetration.  No fused multiply-adds (ISO C), the sums in NumPy's order, first minimum and
-   first maximum on ties.
+   penetration.  No fused multiply-adds (ISO C), the sums in NumPy's order (signed zeros
+   included), first minimum and first maximum on ties.  The line's angle is left to the caller
+   (NumPy's arctan2, which may not be the C library's atan2 on every CPU): the kernel returns its
+   unit normal.
 
    Hand-written, compiled beside each planar robot's generated code; it uses none of the robot's
    functions. */
@@ -19,7 +21,8 @@
 
 #define SR_SEP_MAX_POINTS 16        /* moving points or fixed corners per row */
 
-static double sr_dot(double ax, double ay, double bx, double by) { return ax * bx + ay * by; }
+/* a·b as NumPy's einsum sums it: from +0, so two products of -0 give +0, as there. */
+static double sr_dot(double ax, double ay, double bx, double by) { return (0.0 + ax * bx) + ay * by; }
 
 /* Closest point (cx, cy) on segment a -> b to p and its distance (separation.py's _point_segment). */
 static double sr_point_segment(const double* p, const double* a, const double* b, double* cx, double* cy) {
@@ -82,10 +85,10 @@ static double sr_min_along(const double* pts, long long n, double nx, double ny)
 }
 
 /* rows × (m points, c corners), row-major (x, y) pairs: moving (rows, m, 2), fixed (rows, c, 2).
-   Writes alpha, b and gap per row.  Returns 0, or -1 for sizes it does not take (m or c below 2
-   or above SR_SEP_MAX_POINTS). */
+   Writes the line's unit normal (nx, ny), offset b and the hulls' gap per row.  Returns 0, or -1
+   for sizes it does not take (m or c below 2 or above SR_SEP_MAX_POINTS). */
 SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const double* moving,
-                                 const double* fixed, double* alpha, double* b, double* gap) {
+                                 const double* fixed, double* normal_x, double* normal_y, double* b, double* gap) {
   if (m < 2 || c < 2 || m > SR_SEP_MAX_POINTS || c > SR_SEP_MAX_POINTS) return -1;
   long long e = m * (m - 1) / 2, f = c * (c - 1) / 2, nn = 2 * (e + f);
   double normals[2 * 2 * (SR_SEP_MAX_POINTS * (SR_SEP_MAX_POINTS - 1))];
@@ -122,7 +125,8 @@ SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const
     double ny = ok ? wy / (wn > 0 ? wn : 1.0) : normals[2 * best + 1];
     gap[t] = ok ? dist : best_gap;
     b[t] = 0.5 * (sr_max_along(mv, m, nx, ny) + sr_min_along(fx, c, nx, ny));
-    alpha[t] = atan2(ny, nx);
+    normal_x[t] = nx;
+    normal_y[t] = ny;
   }
   return 0;
 }

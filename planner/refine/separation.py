@@ -107,15 +107,16 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
     c_on_a, d_fa = _point_segment(fixed_b[:, :, None], a0[:, None], a1[:, None])       # (T, c, E)
     f0, f1 = _pair_segments(fixed_b)
     c_on_f, d_mf = _point_segment(moving[:, :, None], f0[:, None], f1[:, None])        # (T, m, F)
-    d_fa_flat, d_mf_flat = d_fa.reshape(T, -1), d_mf.reshape(T, -1)
+    d_fa_flat = d_fa.reshape(T, d_fa.shape[1] * d_fa.shape[2])          # (explicit sizes: T may be 0)
+    d_mf_flat = d_mf.reshape(T, d_mf.shape[1] * d_mf.shape[2])
     ia, im = d_fa_flat.argmin(axis=1), d_mf_flat.argmin(axis=1)
     rows = np.arange(T)
     use_a = d_fa_flat[rows, ia] <= d_mf_flat[rows, im]
     # Witness points: p on the moving hull, r on the fixed one.
-    pa = c_on_a.reshape(T, -1, 2)[rows, ia]
+    pa = c_on_a.reshape(T, d_fa_flat.shape[1], 2)[rows, ia]
     ra = np.repeat(fixed_b, d_fa.shape[2], axis=1)[rows, ia]
     pm = np.repeat(moving, d_mf.shape[2], axis=1)[rows, im]
-    rm = c_on_f.reshape(T, -1, 2)[rows, im]
+    rm = c_on_f.reshape(T, d_mf_flat.shape[1], 2)[rows, im]
     p = np.where(use_a[:, None], pa, pm)
     r = np.where(use_a[:, None], ra, rm)
     dist = np.minimum(d_fa_flat[rows, ia], d_mf_flat[rows, im])
@@ -142,26 +143,31 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
 
 def compiled_separations(model: Model | None):
     """The model's compiled :func:`separations` (``modelgen/kernels/separation.c``, the same
-    doubles), as a function of (moving (T, m, 2), fixed (T, c, 2)), or None (a model without it)."""
+    doubles: the kernel computes the normal, NumPy its angle), as a function of (moving (T, m, 2),
+    fixed (T, c, 2)), or None (a model without it).  Rows it does not take (more than 16 points,
+    or numbers that are not finite, where C's comparisons and NumPy's minima treat NaN
+    differently) go to NumPy's."""
     try:
         fn = model.lib[f"{model.robot.c_name}_separations"] if model is not None and model.lib is not None else None
     except AttributeError:
         return None
     if fn is None:
         return None
-    fn.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 5
+    fn.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 6
     fn.restype = ctypes.c_int
 
     def run(moving, fixed):
         moving, fixed = np.ascontiguousarray(moving, dtype=float), np.ascontiguousarray(fixed, dtype=float)
+        if moving.ndim != 3 or fixed.ndim != 3 or moving.shape[2] != 2 or fixed.shape[2] != 2 \
+                or fixed.shape[0] != moving.shape[0]:
+            raise ValueError(f"separations: moving {moving.shape} and fixed {fixed.shape} are not (T, m, 2), (T, c, 2)")
         T, m, c = moving.shape[0], moving.shape[1], fixed.shape[1]
-        if fixed.shape[0] != T or moving.shape[2] != 2 or fixed.shape[2] != 2:
-            raise ValueError(f"separations: moving {moving.shape} and fixed {fixed.shape} do not match")
-        out = np.empty((3, T))
-        if fn(T, m, c, moving.ctypes.data, fixed.ctypes.data, out[0].ctypes.data, out[1].ctypes.data,
-              out[2].ctypes.data) != 0:
+        if not (np.isfinite(moving).all() and np.isfinite(fixed).all()):
+            return separations(moving, fixed)
+        out = np.empty((4, T))
+        if fn(T, m, c, moving.ctypes.data, fixed.ctypes.data, *(out[k].ctypes.data for k in range(4))) != 0:
             return separations(moving, fixed)           # sizes the kernel does not take
-        return out[0], out[1], out[2]
+        return np.arctan2(out[1], out[0]), out[2], out[3]
 
     return run
 

@@ -94,6 +94,17 @@ def test_to_casadi_translates_powers_functions_and_numbers():
     np.testing.assert_array_equal(ca.Function("m", [sx, sy], [m])(3.0, 5.0).full(), [[3.0, 2.0], [5.0, 15.0]])
 
 
+def test_models_beyond_the_refinement_joint_limit_get_no_separation_blocks(two, monkeypatch):
+    """Their C would grow too fast (modelgen.settings.REFINE_OPT_MAX_JOINTS): the limit lowered
+    below the 2-link robot's joints, it gets the satellite-angle block and no separation block."""
+    import modelgen.derive as derive
+
+    monkeypatch.setattr(derive, "REFINE_OPT_MAX_JOINTS", 1)
+    kinds = {f.name()[len(two[0].c_name) + 1:] for f in build_functions(two[0])}
+    assert kinds == set(FUNCTION_DOCS)
+    assert set(two[1]) - kinds == set(separation_docs(2))
+
+
 def test_to_casadi_shares_repeated_subtrees_and_refuses_unknown_functions():
     x = sp.Symbol("x")
     conv = _ToCasadi({x: ca.SX.sym("x")})

@@ -137,7 +137,7 @@ def test_a_model_has_a_separation_block_per_kind_of_the_checkers_pairs(planar):
         assert all(name in planar.fn for name in separation_kind_names(kind))
 
 
-@pytest.mark.parametrize("kind", ["link2_obstacle", "satellite_obstacle", "link3_satellite", "link4_link2"])
+@pytest.mark.parametrize("kind", separation_kinds(4))
 def test_the_compiled_separation_block_computes_the_doubles_of_the_symbolic_one(planar, kind):
     fn = _separation(planar, kind)
     d = block_derivatives(fn)

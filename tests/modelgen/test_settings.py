@@ -81,7 +81,7 @@ def test_committed_models_put_each_function_in_its_group_unit(manifest):
     folder, meta = manifest.parent, json.loads(manifest.read_text())
     prefix = meta["functions"]["propagate"]["c_name"][:-len("_propagate")]
     sources = {p.name: p.read_text() for p in folder.glob("*.c")}
-    # Joints only matter for the refinement's blocks, which only planar models (node 2 + 2n) have.
+    # Joints only matter for the refinement's blocks, which only planar models (propagate's x0: 2 + 2n) have.
     joints = (meta["functions"]["propagate"]["inputs"][0][1] - 2) // 2
     for kind, fn in meta["functions"].items():
         where = [name for name, text in sources.items() if f"int {fn['c_name']}_batch(casadi_int" in text]

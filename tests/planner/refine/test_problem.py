@@ -270,5 +270,7 @@ def test_the_parametric_separation_blocks_compute_the_doubles_of_constant_corner
             for got, want in ((kind.fn(z, par), constant(z, hw)),
                               (kind.derivatives.jacobian(z, par), dc.jacobian(z, hw)),
                               (kind.derivatives.hessian(z, par, lam), dc.hessian(z, hw, lam)),
+                              (kind.compiled[0](z, par), constant(z, hw)),
+                              (kind.compiled[1](z, par), dc.jacobian(z, hw)),
                               (kind.compiled[2](z, par, lam), dc.hessian(z, hw, lam))):
                 assert np.array_equal(np.asarray(got).ravel(), np.asarray(want).ravel()), pair.name

@@ -156,7 +156,7 @@ def test_the_pairs_of_one_shape_in_one_call_give_each_pairs_own_numbers(geometry
     for pr, grouped in zip(listed, pair_separations(points, listed, ks, model)):
         alone = separations(segment_points(points, pr, ks), pr.fixed)
         for a, g in zip(alone, grouped):
-            assert np.array_equal(a, g), pr.name
+            assert _same_bits(a, g), pr.name
 
 
 def _point_sets(rng, rows, m, c):
@@ -166,8 +166,22 @@ def _point_sets(rng, rows, m, c):
     fixed = rng.normal(size=(rows, c, 2)) * scale + rng.normal(size=(rows, 1, 2)) * 2 * scale
     fixed[::5] = fixed[::5].round(1)
     moving[::7, 1] = moving[::7, 0]                             # a zero-length segment
-    fixed[::9] = moving[::9, :1] + UNIT_SQUARE[:c] if c <= 4 else fixed[::9]     # a shared corner: touching
+    fixed[::9, :2] = moving[::9, :2]                            # shared points: touching
     return moving, fixed
+
+
+def _grid_sets(rng, rows, m, c):
+    """Points on a small integer grid, zeros of both signs: exact ties and zero products everywhere."""
+    sets = [rng.integers(-3, 4, size=(rows, k, 2)).astype(float) for k in (m, c)]
+    for x in sets:
+        zero = x == 0
+        x[zero] = rng.choice([0.0, -0.0], size=zero.sum())
+    return sets
+
+
+def _same_bits(a, b):
+    """Equal doubles, the sign of zero included (np.array_equal takes -0 for +0)."""
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 @pytest.mark.parametrize("m, c", [(4, 4), (8, 4), (4, 2), (2, 2), (3, 5), (16, 16)])
@@ -177,18 +191,30 @@ def test_the_compiled_separations_are_numpys_bit_for_bit(geometry, m, c):
     model = geometry[1]
     compiled = compiled_separations(model)
     assert compiled is not None
-    moving, fixed = _point_sets(np.random.default_rng(m * 31 + c), 400, m, c)
-    for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
-        assert np.array_equal(a, k)
+    rng = np.random.default_rng(m * 31 + c)
+    for moving, fixed in (_point_sets(rng, 400, m, c), _grid_sets(rng, 4000, m, c)):
+        for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
+            assert _same_bits(a, k)
 
 
-def test_the_compiled_separations_leave_sizes_it_does_not_take_to_numpy(geometry):
+def test_the_compiled_separations_leave_what_they_do_not_take_to_numpy(geometry):
+    """More than 16 points, or numbers that are not finite, are NumPy's to answer (the same
+    arrays, NaN where NumPy gives NaN); shapes that are not (T, m, 2) and (T, c, 2) are refused;
+    no rows give no lines."""
     from planner.refine.separation import compiled_separations
 
     compiled = compiled_separations(geometry[1])
-    moving, fixed = _point_sets(np.random.default_rng(4), 20, 17, 4)         # 17 points: beyond the kernel's 16
+    rng = np.random.default_rng(4)
+    moving, fixed = _point_sets(rng, 20, 17, 4)                 # 17 points: beyond the kernel's 16
     for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
-        assert np.array_equal(a, k)
-    with pytest.raises(ValueError, match="do not match"):
-        compiled(moving, fixed[:10])
+        assert _same_bits(a, k)
+    moving, fixed = _point_sets(rng, 20, 4, 4)
+    moving[3, 1, 0], fixed[5, 2, 1] = np.nan, np.inf
+    with np.errstate(invalid="ignore"):                         # NumPy's NaN arithmetic, as expected
+        for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
+            np.testing.assert_array_equal(a, k)
+    for bad in (fixed[:10], fixed[..., None], fixed[..., :1]):
+        with pytest.raises(ValueError, match="not \\(T, m, 2\\)"):
+            compiled(moving, bad)
+    assert all(len(x) == 0 for x in compiled(np.zeros((0, 4, 2)), np.zeros((0, 4, 2))))
     assert compiled_separations(None) is None
