@@ -192,7 +192,8 @@ def test_the_compiled_separations_are_numpys_bit_for_bit(geometry, m, c):
     compiled = compiled_separations(model)
     assert compiled is not None
     rng = np.random.default_rng(m * 31 + c)
-    for moving, fixed in (_point_sets(rng, 400, m, c), _grid_sets(rng, 4000, m, c)):
+    rows = 4000 if m * c <= 40 else 300                         # NumPy's all-pairs work grows as (m c)²
+    for moving, fixed in (_point_sets(rng, 400, m, c), _grid_sets(rng, rows, m, c)):
         for a, k in zip(separations(moving, fixed), compiled(moving, fixed)):
             assert _same_bits(a, k)
 
