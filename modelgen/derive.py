@@ -23,7 +23,7 @@ import numpy as np
 import sympy as sp
 
 from .nlp_blocks import generated_refine_functions, generated_separation_functions
-from .settings import GAUSS_POINTS, REFINE_KINDS, REFINE_OPT_MAX_JOINTS, RK4_SUBSTEPS
+from .settings import GAUSS_POINTS, REFINE_KINDS, RK4_SUBSTEPS, SEPARATION_MAX_JOINTS
 from .spec import Robot
 
 __all__ = ["SymbolicModel", "derive_symbolic", "build_functions", "build_parametric_functions",
@@ -352,7 +352,7 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
     # The refinement's satellite-angle block, from the very function the planner deserialises.
     increment_fn = funcs[list(specs).index("sat_angle_increment")]
     funcs = funcs + generated_refine_functions(f"{robot.c_name}_", increment_fn, n)
-    if n <= REFINE_OPT_MAX_JOINTS:      # its separation blocks, from the joint_positions the planner deserialises
+    if n <= SEPARATION_MAX_JOINTS:      # its separation blocks, from the joint_positions the planner deserialises
         points_fn = funcs[list(specs).index("joint_positions")]
         funcs += generated_separation_functions(f"{robot.c_name}_", points_fn, [link.length for link in robot.links],
                                                 robot.satellite.size)

@@ -17,8 +17,8 @@ OPT_GROUPS = (("", "-O2"),            # what the search, the checks and smoothin
               ("_other", "-O0"),      # the full equations (a few thousand calls a plan), probes, tests,
                                       # a many-joint model's satellite-angle block (its Hessian: 90 s
                                       # for 10 links at -O1)
-              ("_refine", "-O1"),     # the refinement's blocks, evaluated every IPOPT iteration
-                                      # (-O2 is no faster; 3 joints: a fifth of -O0's time)
+              ("_refine", "-O1"),     # the refinement's blocks, evaluated every IPOPT iteration, of
+                                      # models up to REFINE_OPT_MAX_JOINTS (-O2 is no faster)
               ("_lanes", "-O2"))      # planar models: the propagation's right-hand side in SIMD lanes
                                       # (modelgen.lanes), for the torque permutation
 # The units a search calls in its inner loop (the first generated group and the kernels) are also
@@ -50,20 +50,22 @@ SEPARATION_PREFIX = "refine_sep_"
 VERIFY_KINDS = ("inverse_dynamics", "full_momentum", "full_com")
 OTHER_KINDS = ("full_forward_dynamics", "sat_velocity", "tip_jacobian", "dynamic_jacobian", "reduced_inertia",
                "reduced_coriolis", "forward_dynamics", "full_mass_matrix")
-REFINE_OPT_MAX_JOINTS = 5
+SEPARATION_MAX_JOINTS = 5
 """Planar models with more joints get no compiled separation blocks (the refinement evaluates them
-in CasADi's virtual machine) and keep the satellite-angle block in the -O0 unit: the C of both
-grows fast with the joints.  A 10-joint model with both took 104 s to generate and compile
-instead of 18.5 s; a 5-joint one takes 6.3-6.5 s instead of 2.4 s."""
+in CasADi's virtual machine): their C grows fast with the joints (a 10-joint model with them took
+104 s to generate and compile instead of 18.5 s)."""
+REFINE_OPT_MAX_JOINTS = 3
+"""The refinement's compiled blocks go to the -O1 unit only in models of up to this many joints
+(the paper's 3-joint robot); in larger ones they stay in the -O0 unit.  -O1 makes them about three
+times faster, but their C grows fast with the joints: the 5-joint model took 6.4 s to compile
+with them at -O1 instead of 2.4 s, and the test suite builds about twenty models."""
 
 
 def opt_group(kind: str, joints: int) -> str:
     """The suffix of the translation unit a generated function of this kind goes to, in a model
     of ``joints`` joints."""
-    if kind in REFINE_KINDS:
+    if kind in REFINE_KINDS or kind.startswith(SEPARATION_PREFIX):
         return "_refine" if joints <= REFINE_OPT_MAX_JOINTS else "_other"
-    if kind.startswith(SEPARATION_PREFIX):
-        return "_refine"
     return "_verify" if kind in VERIFY_KINDS else "_other" if kind in OTHER_KINDS else ""
 
 

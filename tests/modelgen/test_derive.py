@@ -95,11 +95,11 @@ def test_to_casadi_translates_powers_functions_and_numbers():
 
 
 def test_models_beyond_the_refinement_joint_limit_get_no_separation_blocks(two, monkeypatch):
-    """Their C would grow too fast (modelgen.settings.REFINE_OPT_MAX_JOINTS): the limit lowered
+    """Their C would grow too fast (modelgen.settings.SEPARATION_MAX_JOINTS): the limit lowered
     below the 2-link robot's joints, it gets the satellite-angle block and no separation block."""
     import modelgen.derive as derive
 
-    monkeypatch.setattr(derive, "REFINE_OPT_MAX_JOINTS", 1)
+    monkeypatch.setattr(derive, "SEPARATION_MAX_JOINTS", 1)
     kinds = {f.name()[len(two[0].c_name) + 1:] for f in build_functions(two[0])}
     assert kinds == set(FUNCTION_DOCS)
     assert set(two[1]) - kinds == set(separation_docs(2))

@@ -40,12 +40,12 @@ def test_opt_group_sends_each_listed_kind_to_its_unit_and_the_rest_to_the_main_o
 
 
 def test_opt_group_sends_the_refinement_blocks_to_their_unit_up_to_the_joint_limit():
-    # The satellite-angle block only up to REFINE_OPT_MAX_JOINTS joints (its Hessian's C grows too
-    # fast to optimise beyond); the separation blocks, which only models up to that count have.
-    for joints in (1, 3, REFINE_OPT_MAX_JOINTS):
-        assert {opt_group(k, joints) for k in REFINE_KINDS} == {"_refine"}
-    assert {opt_group(k, REFINE_OPT_MAX_JOINTS + 1) for k in REFINE_KINDS} == {"_other"}
-    assert opt_group(SEPARATION_PREFIX + "link3_link1_hessian", 3) == "_refine"
+    # The satellite-angle and separation blocks at -O1 up to REFINE_OPT_MAX_JOINTS joints; beyond,
+    # their C is too slow to optimise and they stay in the -O0 unit.
+    blocks = [*REFINE_KINDS, SEPARATION_PREFIX + "link3_link1_hessian"]
+    for joints in (1, REFINE_OPT_MAX_JOINTS):
+        assert {opt_group(k, joints) for k in blocks} == {"_refine"}
+    assert {opt_group(k, REFINE_OPT_MAX_JOINTS + 1) for k in blocks} == {"_other"}
 
 
 def test_kind_lists_are_disjoint_and_name_real_planar_functions():

@@ -152,7 +152,7 @@ def test_the_compiled_blocks_refine_to_the_same_doubles(run_b):
     assert "refine_sat_angle_hessian" in compiled and "refine_sep_link3_link1_hessian" in compiled
     symbolic = dataclasses.replace(model, fn={k: f for k, f in model.fn.items() if k not in compiled})
     # And a model with the satellite-angle block but no separation blocks (a planar model of more
-    # than REFINE_OPT_MAX_JOINTS joints): its own SX functions where the compiled ones are missing.
+    # than SEPARATION_MAX_JOINTS joints): its own SX functions where the compiled ones are missing.
     mixed = dataclasses.replace(model, fn={k: f for k, f in model.fn.items() if not k.startswith("refine_sep_")})
     for other in (symbolic, mixed):
         again = refine_path(other, sc, result.delivered_q, sc.start.sat_angle, com)
