@@ -70,18 +70,25 @@ def satellite_angle_residual(increment: ca.Function, n: int) -> ca.Function:
     return ca.Function("dynamics", [z, p], [z[2 * n + 1] - z[n] - inc])
 
 
+def _compiled_forms(fn: ca.Function, names, parameters: bool) -> list[ca.Function]:
+    """A block's residual, Jacobian nonzeros and Hessian nonzeros (:func:`block_derivatives`) as
+    functions ``names`` of (z[, p]) and (z[, p], l): with ``parameters`` p is an input, else the
+    block has none and it is left out."""
+    d = block_derivatives(fn)
+    z, p, l = (ca.SX.sym(name, size) for name, size in
+               (("z", fn.size1_in(0)), ("p", fn.size1_in(1)), ("l", fn.size1_out(0))))
+    zp, zp_names = ([z, p], ["z", "p"]) if parameters else ([z], ["z"])
+    outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l))
+    ins = ((zp, zp_names), (zp, zp_names), (zp + [l], zp_names + ["l"]))
+    # cse merges repeated subexpressions only, so the values are those of the uncompressed graph.
+    return [ca.Function(name, i, [ca.cse(ca.densify(o))], i_names, ["values"])
+            for name, (i, i_names), o in zip(names, ins, outs)]
+
+
 def generated_refine_functions(prefix: str, increment: ca.Function, n: int) -> list[ca.Function]:
     """The compiled form of the satellite-angle block: ``<prefix>refine_sat_angle(z)``,
     ``..._jacobian(z)`` and ``..._hessian(z, l)``, the parameters (none) left out."""
-    fn = satellite_angle_residual(increment, n)
-    d = block_derivatives(fn)
-    z, p, l = ca.SX.sym("z", fn.size1_in(0)), ca.SX.sym("p", 0), ca.SX.sym("l", 1)
-    outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l))
-    ins = ([z], [z], [z, l])
-    names = (["z"], ["z"], ["z", "l"])
-    # cse merges repeated subexpressions only, so the values are those of the uncompressed graph.
-    return [ca.Function(prefix + kind, i, [ca.cse(ca.densify(o))], nm, ["values"])
-            for kind, i, o, nm in zip(REFINE_KINDS, ins, outs, names)]
+    return _compiled_forms(satellite_angle_residual(increment, n), [prefix + k for k in REFINE_KINDS], False)
 
 
 # --------------------------------------------------------------------------------------------
@@ -184,17 +191,9 @@ def generated_separation_functions(prefix: str, joint_positions: ca.Function, li
                                    satellite_size) -> list[ca.Function]:
     """The compiled separation blocks: per pair kind, ``<prefix>refine_sep_<kind>(z, p)``,
     ``..._jacobian(z, p)`` and ``..._hessian(z, p, l)``."""
-    funcs = []
-    for kind in separation_kinds(len(link_lengths)):
-        fn = separation_residual(joint_positions, link_lengths, satellite_size, kind)
-        d = block_derivatives(fn)
-        z, p, l = (ca.SX.sym(name, size) for name, size in
-                   (("z", fn.size1_in(0)), ("p", fn.size1_in(1)), ("l", fn.size1_out(0))))
-        outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l))
-        ins, names = ([z, p], [z, p], [z, p, l]), (["z", "p"], ["z", "p"], ["z", "p", "l"])
-        funcs += [ca.Function(prefix + name, i, [ca.cse(ca.densify(o))], nm, ["values"])
-                  for name, i, o, nm in zip(separation_kind_names(kind), ins, outs, names)]
-    return funcs
+    return [f for kind in separation_kinds(len(link_lengths))
+            for f in _compiled_forms(separation_residual(joint_positions, link_lengths, satellite_size, kind),
+                                     [prefix + name for name in separation_kind_names(kind)], True)]
 
 
 def separation_docs(n: int) -> dict[str, str]:

@@ -107,6 +107,15 @@ static void pp_config(double* cfg, double sat, const double* q) {
   for (c = 0; c < NJ; ++c) cfg[1 + c] = q[c];
 }
 
+/* The j-th of m interpolations from (sat, q) by d = (Θ step, joint steps): (sat, q) + j / m d, as
+   EdgeValidator computes them. */
+static void pp_interpolate(double* cfg, double sat, const double* q, const double* d, int j, int m) {
+  double f = (double)j / m;
+  int c;
+  cfg[0] = sat + f * d[0];
+  for (c = 0; c < NJ; ++c) cfg[1 + c] = q[c] + f * d[1 + c];
+}
+
 /* The subdivision of consecutive configurations rows[a..b) (sat, q in separate arrays): the
    largest coordinate step over resolution, rounded up, within [1, PP_MAXSUB]. */
 static int pp_subdivisions(const pp_checker* P, const double* sat, const double* q, long long a, long long b) {
@@ -140,20 +149,16 @@ static int pp_subdivisions(const pp_checker* P, const double* sat, const double*
    failed. */
 SR_EXPORT int SR_FN(valid_turned)(const pp_checker* P, pp_certificate* C, double sat, double step,
                                   const double* qa, const double* qb, long long m) {
-  double cfg[NC], d[NJ], out[4], clear = INFINITY, radius = 0.0;
+  double cfg[NC], d[NC], out[4], clear = INFINITY, radius = 0.0;
   int c, j, same = C->clear > 0 && C->m == m && isfinite(sat) && isfinite(step);
   for (c = 0; c < NJ && same; ++c) same = qa[c] == C->joints[c] && (m == 0 || qb[c] == C->joints[NJ + c]);
   if (same && C->clear - C->radius * (fabs(sat - C->sat) + fabs(step - C->step)) > PP_CERT_MARGIN) return 1;
   C->clear = -1.0;
-  for (c = 0; c < NJ; ++c) d[c] = qb[c] - qa[c];
+  d[0] = step;
+  for (c = 0; c < NJ; ++c) d[1 + c] = qb[c] - qa[c];
   for (j = m ? 1 : 0; j <= m; ++j) {
-    if (m) {
-      double f = (double)j / m;
-      cfg[0] = sat + f * step;
-      for (c = 0; c < NJ; ++c) cfg[1 + c] = qa[c] + f * d[c];
-    } else {
-      pp_config(cfg, sat, qa);
-    }
+    if (m) pp_interpolate(cfg, sat, qa, d, j, (int)m);
+    else pp_config(cfg, sat, qa);
     if (SR_FN(configuration_clearance)(cfg, P->com, P->limits, P->obstacles, P->n_obst, P->sat_half, out))
       return -1;
     if (out[0] < 0.5) return 0;
@@ -187,9 +192,7 @@ static int pp_valid_path(const pp_checker* P, const double* sat, const double* q
     }
     for (c = 0; c < NJ; ++c) d[1 + c] = q[(k + 1) * NJ + c] - q[k * NJ + c];
     for (j = 1; j <= m; ++j) {
-      double f = (double)j / m;
-      cfg[0] = sat[k] + f * d[0];
-      for (c = 0; c < NJ; ++c) cfg[1 + c] = q[k * NJ + c] + f * d[1 + c];
+      pp_interpolate(cfg, sat[k], q + k * NJ, d, j, m);
       if ((ok = pp_valid(P, cfg)) != 1) return ok;
     }
   }
@@ -353,9 +356,7 @@ static long long pp_segments(const pp_checker* P, double sat0, long long K, cons
     for (c = 0; c < NJ; ++c) d[1 + c] = q[(k + 1) * NJ + c] - q[k * NJ + c];
     ok[k] = 1;
     for (j = 1; j <= m && ok[k]; ++j) {
-      double f = (double)j / m;
-      cfg[0] = sat[k] + f * d[0];
-      for (c = 0; c < NJ; ++c) cfg[1 + c] = q[k * NJ + c] + f * d[1 + c];
+      pp_interpolate(cfg, sat[k], q + k * NJ, d, j, m);
       if ((v = pp_valid(P, cfg)) < 0) return -1;
       ok[k] = (unsigned char)v;
     }

@@ -60,8 +60,8 @@ static long long sr_normals(const double* pts, long long n, int side, double* ou
       double ex = pts[2 * j] - pts[2 * i], ey = pts[2 * j + 1] - pts[2 * i + 1];
       double nx = side ? ey : -ey, ny = side ? -ex : ex;
       double len = sqrt(nx * nx + ny * ny);
-      out[2 * at] = len > 0 ? nx / (len > 0 ? len : 1.0) : 1.0;
-      out[2 * at + 1] = len > 0 ? ny / (len > 0 ? len : 1.0) : 0.0;
+      out[2 * at] = len > 0 ? nx / len : 1.0;
+      out[2 * at + 1] = len > 0 ? ny / len : 0.0;
     }
   return at;
 }
@@ -121,8 +121,8 @@ SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const
     double wx = rx - px, wy = ry - py;
     double wn = sqrt(wx * wx + wy * wy);
     int ok = disjoint && wn > 0;
-    double nx = ok ? wx / (wn > 0 ? wn : 1.0) : normals[2 * best];
-    double ny = ok ? wy / (wn > 0 ? wn : 1.0) : normals[2 * best + 1];
+    double nx = ok ? wx / wn : normals[2 * best];     /* ok: wn > 0 */
+    double ny = ok ? wy / wn : normals[2 * best + 1];
     gap[t] = ok ? dist : best_gap;
     b[t] = 0.5 * (sr_max_along(mv, m, nx, ny) + sr_min_along(fx, c, nx, ny));
     normal_x[t] = nx;

@@ -234,7 +234,6 @@ class RefinementProblem:
         self.dyn = _dynamics_block(model, n, self.seg_idx)
         tip = _tip_function(model, n, self.com)
         self.tip = Block(tip, np.arange(nw - w, nw)[None, :], target[None, :], derivatives=block_derivatives(tip))
-        self._sep_kinds: dict = {}      # pair kind -> its block's functions, when first active
 
     def clearances(self, sat: np.ndarray, q: np.ndarray):
         """Per pair: (alpha, b, gap) of every segment's max-margin separating line."""
@@ -287,9 +286,7 @@ class RefinementProblem:
         for pair, ks, cnt, hw in zip(self.pairs, self.active, counts, self.half_width):
             if cnt:
                 lines_idx = off + 2 * np.arange(cnt)[:, None] + np.arange(2)[None, :]
-                if pair.kind not in self._sep_kinds:
-                    self._sep_kinds[pair.kind] = _separation_kind(self.model, pair.kind)
-                sk = self._sep_kinds[pair.kind]
+                sk = _separation_kind(self.model, pair.kind)
                 par = np.column_stack([hw[ks], np.tile(np.concatenate([self.com, pair.parameters]), (cnt, 1))])
                 blocks.append(Block(sk.fn, np.hstack([self.seg_idx[ks], lines_idx]), par,
                                     compiled=sk.compiled, derivatives=sk.derivatives))

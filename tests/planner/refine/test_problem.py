@@ -226,10 +226,13 @@ def test_the_refinement_uses_the_compiled_block(setup):
 
 def test_the_refinement_uses_the_compiled_separation_blocks(setup):
     ctx, q = setup
+    from planner.refine.problem import _separation_kind
+
     problem = _problem(ctx, q)
     problem.solve()
-    assert problem._sep_kinds, "no separation triple was screened in"
-    assert all(kind.compiled is not None for kind in problem._sep_kinds.values())
+    used = [_separation_kind(ctx.model, pair.kind) for pair, ks in zip(problem.pairs, problem.active) if len(ks)]
+    assert used, "no separation triple was screened in"
+    assert all(kind.compiled is not None for kind in used)
 
 
 def _with_constant_corners(geom, com, pair, n):
