@@ -169,6 +169,7 @@ FUNCTION_DOCS = {
     "propagate": "RK4 with constant torque over signed dt: the states after each substep (S x (2+2n))",
     "extend_pvm": "PVM extension toward a seed; gains = (G1, Gu, dt, direction, vmax, inertia scaling 0/1): "
                   "saturated torque, then propagate (S x (2+2n), u)",
+    "pvm_torque": "the saturated torque of extend_pvm (Eqs. 22-24) toward a seed, for the same gains",
     "sat_angle_increment": "satellite-angle change along the straight joint path q0 -> q1 (line integral)",
     "refine_sat_angle": "refinement NLP: Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) of z = (q_k, Θ_k, q_k+1, Θ_k+1)",
     "refine_sat_angle_jacobian": "refinement NLP: the nonzeros of that residual's Jacobian in z "
@@ -326,6 +327,7 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
         "full_com": ([Q], ["Q"], [com_full], ["com"]),
         "propagate": None,      # MX graphs, below
         "extend_pvm": None,
+        "pvm_torque": None,     # the very function extend_pvm calls (the lane extension calls it too)
         "sat_angle_increment": ([q0, q1], ["q0", "q1"], [increment], ["dsat_angle"]),
     }
     f_torque = ca.Function(f"{robot.c_name}_pvm_torque", [x0, seed, gains], [ca.cse(torque)],
@@ -339,6 +341,7 @@ def build_functions(robot: Robot, sym: SymbolicModel | None = None) -> list[ca.F
         "extend_pvm": ca.Function(f"{robot.c_name}_extend_pvm", [mx_x0, mx_seed, mx_gains],
                                   [rk4_states(mx_x0, mx_torque, mx_gains[3] * mx_gains[2]), mx_torque],
                                   ["x0", "seed", "gains"], ["states", "u"]),
+        "pvm_torque": f_torque,
     }
     assert set(specs) | set(REFINE_KINDS) == set(FUNCTION_DOCS)
     funcs = []

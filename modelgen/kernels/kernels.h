@@ -38,6 +38,11 @@ SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double*
    states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major (the generated propagate's rows). */
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states);
+/* lanes.c: n PVM extensions, e from node x0[e] (2 + 2 NJ) toward seed[e] (1 + NJ) with gains[e] (the
+   6 of extend_pvm), SR_LANES at a time; states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major,
+   torques n x NJ. */
+SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const double* seed, const double* gains,
+                                      double* states, double* torques);
 
 /* collision3d.c: for each of n spatial configurations (ε (4), q_1..q_NJ), out[k] = 1 if valid. */
 SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double* com, const double* limits,

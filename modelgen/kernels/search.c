@@ -7,7 +7,8 @@
    from a k-d tree per search tree, grown by insertion; each accepted node is queried against the
    other tree to keep the closest pair up to date, and a connection step's node is kept only if it
    made progress toward its target.  The extension is the PVM (the model's extend_pvm) or the
-   torque permutation (all combinations, SR_LANES at a time through lanes.c, the one closest to the seed kept);
+   torque permutation (all combinations, SR_LANES at a time through lanes.c, the one closest to the seed kept),
+   or the PVM in SIMD lanes (lanes.c's extend_pvm_lanes: both trees' random-seed extensions in one call);
    an edge is accepted if its states, and linear interpolations between consecutive ones no
    coarser than `resolution`, are valid (valid_configurations of collision.c).
    planner/search/reference.py is the Python statement of the same loop that this is tested
@@ -86,7 +87,7 @@ typedef struct {
   double sat_half[2];
   long long connect_every;
   double min_progress;              /* a connection step's least relative approach to its target */
-  long long extension;              /* 0: PVM, 1: torque permutation */
+  long long extension;              /* 0: PVM, 1: torque permutation, 2: PVM in SIMD lanes (lanes.c) */
   const double* combos;             /* n_combos x NJ torques of the permutation */
   long long n_combos;
   /* The connection variants (docs/design.md, section 3.13); 1, D, 0 for the paper's BiRRT. */
@@ -418,6 +419,8 @@ static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const d
     res[0] = out; res[1] = torque;
     if (SR_FN(extend_pvm)(arg, res, iw, w, 0)) return 1;
     sr_store_states(out, states);
+  } else if (P->extension == 2) {
+    if (SR_FN(extend_pvm_lanes)(1, near, seed, t->gains, states, torque)) return 1;
   } else {
     /* The combinations SR_LANES at a time (lanes.c); the first closest is kept. */
     double best = INFINITY, group[SR_LANES * SR_S * SR_D];
@@ -515,6 +518,30 @@ static void sr_step_start(const sr_search_params* P, sr_search_tree* tree, sr_st
 static int sr_step_extend(const sr_search_params* P, const sr_search_tree* tree, sr_step* step) {
   if (step->near < 0) return 0;
   return sr_extend(P, tree, tree->nodes + step->near * SR_D, step->seed, step->states, step->torque);
+}
+
+/* The two trees' random-seed extensions of one iteration: in one lane call with PVM in SIMD lanes,
+   else one after the other.  Each lane's result is the one a call of its own gives (the lanes do
+   not mix), unless an angle beyond lane_math.h's range sends the pair to libm together. */
+static int sr_steps_extend(const sr_search_params* P, sr_search_tree** trees, sr_step* steps) {
+  double x0[2 * SR_D], seed[2 * SR_C], gains[2 * 6], states[2 * SR_S * SR_D], torque[2 * SR_NJ];
+  int t, rc;
+  if (P->extension != 2 || steps[0].near < 0 || steps[1].near < 0) {
+    for (t = 0; t < 2; ++t)
+      if ((rc = sr_step_extend(P, trees[t], steps + t))) return rc;
+    return 0;
+  }
+  for (t = 0; t < 2; ++t) {
+    memcpy(x0 + t * SR_D, trees[t]->nodes + steps[t].near * SR_D, sizeof(double) * SR_D);
+    memcpy(seed + t * SR_C, steps[t].seed, sizeof(double) * SR_C);
+    memcpy(gains + t * 6, trees[t]->gains, sizeof(double) * 6);
+  }
+  if (SR_FN(extend_pvm_lanes)(2, x0, seed, gains, states, torque)) return 1;
+  for (t = 0; t < 2; ++t) {
+    memcpy(steps[t].states, states + t * SR_S * SR_D, sizeof(double) * SR_S * SR_D);
+    memcpy(steps[t].torque, torque + t * SR_NJ, sizeof(double) * SR_NJ);
+  }
+  return 0;
 }
 
 /* Add a node (the last of its edge's states) to tree t with its parent, edge and torque; then keep
@@ -655,8 +682,7 @@ SR_EXPORT int SR_FN(grow_birrt)(const sr_search_params* P, sr_search_tree* t0,
         sr_step_start(P, trees[t], steps + t, seed_t, -1, -1, st);
         samples[t] += P->sample_stride;
       }
-      for (t = 0; t < 2; ++t)
-        if ((rc = sr_step_extend(P, trees[t], steps + t))) return rc;
+      if ((rc = sr_steps_extend(P, trees, steps))) return rc;
       for (t = 0; t < 2; ++t)
         if ((rc = sr_step_finish(P, trees[t], trees[1 - t], t, steps + t, st))) return rc;
     }
