@@ -52,6 +52,9 @@ class PlannerSettings:
     g1: float = _setting(0.5, "pseudo-velocity gain (1/s), Eq. 22")
     gu: float = _setting(1.5, "torque gain (1/s with inertia scaling, else N m s / rad), Eq. 24")
     torque_scaling: str = _setting("inertia", "'inertia': u = Gu H* (rate error); 'none': u = Gu (rate error), Eq. 24")
+    pvm_arithmetic: str = _setting("scalar", "'scalar': the PVM extension in the generated extend_pvm; 'lanes': in "
+                                             "SIMD lanes, both trees' random-seed steps in one call (faster; the "
+                                             "trees differ by rounding; planar compiled searches)")
     connect_every: int = _setting(5, "k: every k-th iteration a tree grows toward the other's closest node")
     connect_min_progress: float = _setting(1e-3, "a connection step's node is dropped unless it gets this fraction "
                                                  "closer to its target")
@@ -146,6 +149,8 @@ def _checked_settings(path, s: PlannerSettings) -> PlannerSettings:
         raise SpecError(path, "planner.planner", f"one of {', '.join(planner_names())}, got {s.planner!r}")
     if s.torque_scaling not in ("none", "inertia"):
         raise SpecError(path, "planner.torque_scaling", f"'none' or 'inertia', got {s.torque_scaling!r}")
+    if s.pvm_arithmetic not in ("scalar", "lanes"):
+        raise SpecError(path, "planner.pvm_arithmetic", f"'scalar' or 'lanes', got {s.pvm_arithmetic!r}")
     positive = ["iterations", "dt", "g1", "gu", "connect_every", "batch", "joint_rate_bound", "sat_rate_bound",
                 "edge_resolution", "pep_angle_step_deg", "pep_starts", "smooth_window", "sample_rate",
                 "torque_permutation_level", "refine_screen_distance", "refine_max_iterations", "ompl_budget"]

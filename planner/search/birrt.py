@@ -63,7 +63,8 @@ def grow_birrt(model: Model, scenario: Scenario, checker: CompiledChecker, com: 
     kernel = SearchKernel(model, checker, com, trees, scale=space.scale, resolution=s.edge_resolution,
                           connect_every=s.connect_every, min_progress=s.connect_min_progress, dt=s.dt,
                           pair=pair, best=best, combos=combos,
-                          gains=[PVMExtender(model, s, d).gains for d in (+1, -1)], variant=variant)
+                          gains=[PVMExtender(model, s, d).gains for d in (+1, -1)], variant=variant,
+                          lanes=s.pvm_arithmetic == "lanes")
     for first, count, seeds0, seeds1 in sample_blocks(space, rng, iterations, s.batch, s.connect_every,
                                                       variant.bias):
         kernel.run(first, count, seeds0, seeds1)

@@ -10,7 +10,7 @@ from ..model import Model
 from ..scenario import PlannerSettings
 from .space import StateSpace
 
-__all__ = ["PVMExtender", "LanePropagator", "TorquePermutationExtender", "make_extender"]
+__all__ = ["PVMExtender", "PVMLaneExtender", "LanePropagator", "TorquePermutationExtender", "make_extender"]
 
 
 class PVMExtender:
@@ -25,6 +25,35 @@ class PVMExtender:
 
     def __call__(self, near: np.ndarray, seeds: np.ndarray):
         states, torques = self.fn.batch(near, seeds[:, :self.n + 1], self.gains)
+        return states, torques
+
+
+class PVMLaneExtender(PVMExtender):
+    """The same extensions in SIMD lanes, SR_LANES at a time: the model's ``<robot>_extend_pvm_lanes``
+    (``modelgen/kernels/lanes.c``), which the compiled search calls with ``pvm_arithmetic = "lanes"``.
+    The torque is the generated ``pvm_torque``'s (the very function extend_pvm calls); the
+    propagation's sines are lane_math.h's, so the states differ from :class:`PVMExtender`'s by rounding."""
+
+    def __init__(self, model: Model, settings: PlannerSettings, direction: int, lib=None):
+        """``lib``: another build of the model's library (a ctypes.CDLL) to call instead of its own."""
+        super().__init__(model, settings, direction)
+        self.lane_fn = (lib or model.lib)[f"{model.robot.c_name}_extend_pvm_lanes"]
+        self.lane_fn.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
+        self.lane_fn.restype = ctypes.c_int
+        self.substeps, self.node_size = model.substeps, model.node_size
+
+    def __call__(self, near: np.ndarray, seeds: np.ndarray):
+        near = np.ascontiguousarray(near, dtype=float)
+        if near.ndim != 2 or near.shape[1] != self.node_size or len(seeds) != len(near):
+            raise ValueError(f"PVM lane extension: nodes (count, {self.node_size}) and as many seeds expected, got "
+                             f"{near.shape} and {np.shape(seeds)}")
+        seeds = np.ascontiguousarray(np.asarray(seeds, dtype=float)[:, :self.n + 1])
+        gains = np.ascontiguousarray(np.tile(self.gains, (len(near), 1)))
+        states = np.empty((len(near), self.substeps, self.node_size))
+        torques = np.empty((len(near), self.n))
+        if self.lane_fn(len(near), near.ctypes.data, seeds.ctypes.data, gains.ctypes.data, states.ctypes.data,
+                        torques.ctypes.data):
+            raise RuntimeError("the PVM lane extension failed (a generated function returned an error)")
         return states, torques
 
 
@@ -83,4 +112,6 @@ def make_extender(kind: str, model: Model, settings: PlannerSettings, space: Sta
     """The extender of a planner's extension kind ("pvm" or "torque") for one tree direction."""
     if kind == "torque":
         return TorquePermutationExtender(model, settings, space, direction)
+    if settings.pvm_arithmetic == "lanes":
+        return PVMLaneExtender(model, settings, direction)
     return PVMExtender(model, settings, direction)

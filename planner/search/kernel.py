@@ -97,7 +97,9 @@ class SearchKernel:
     def __init__(self, model: Model, checker: CompiledChecker, com, trees: list[Tree], *, scale: np.ndarray,
                  resolution: float, connect_every: int, min_progress: float, gains: list[np.ndarray],
                  combos: np.ndarray | None, dt: float, pair: tuple[int, int], best: float,
-                 variant: ConnectVariant = PAPER):
+                 variant: ConnectVariant = PAPER, lanes: bool = False):
+        """``combos``: the torque permutation's torques (None: the PVM); ``lanes``: the PVM in SIMD
+        lanes (the model's extend_pvm_lanes, :class:`planner.search.extend.PVMLaneExtender`)."""
         dim = model.node_size
         CTree, CParams, CState = _structs(dim)
         _check_layout(model, (CTree, CParams, CState))
@@ -116,7 +118,7 @@ class SearchKernel:
                               limits=_addr(self._limits), obstacles=_addr(self._obstacles),
                               n_obst=len(self._obstacles), sat_half=(_dbl * 2)(*checker.sat_half),
                               connect_every=connect_every, min_progress=min_progress,
-                              extension=0 if combos is None else 1,
+                              extension=(2 if lanes else 0) if combos is None else 1,
                               combos=_addr(self._combos), n_combos=len(self._combos),
                               connect_steps=variant.connect_steps, sample_stride=dim + (variant.bias > 0),
                               shoot_steps=variant.shoot_steps, shoot_iterations=variant.shoot_iterations,

@@ -41,7 +41,7 @@ def grow_rrt(model: Model, scenario: Scenario, checker: CompiledChecker, com: np
     best = float(cartesian_distance(tree.nodes[:1])[0])
     kernel = SearchKernel(model, checker, com, [tree], scale=space.scale, resolution=s.edge_resolution,
                           connect_every=s.connect_every, min_progress=0.0, dt=s.dt, pair=(0, -1), best=best,
-                          combos=None, gains=[PVMExtender(model, s, +1).gains])
+                          combos=None, gains=[PVMExtender(model, s, +1).gains], lanes=s.pvm_arithmetic == "lanes")
     goal = np.r_[scenario.goal.tip_position, scenario.goal.tip_angle, RRT_XI]
     for first in range(0, iterations, s.batch):
         count = min(s.batch, iterations - first)

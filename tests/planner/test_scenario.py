@@ -306,6 +306,7 @@ OVERRIDE_CASES = {
     "number not finite": (["dt=inf"], "planner.dt", ["a number"]),
     "unknown planner": (["planner=birrt"], "planner.planner", ["one of birrt-pvm, birrt-torque, rrt-pvm"]),
     "unknown torque scaling": (["torque_scaling=mass"], "planner.torque_scaling", ["'none' or 'inertia'"]),
+    "unknown PVM arithmetic": (["pvm_arithmetic=simd"], "planner.pvm_arithmetic", ["'scalar' or 'lanes', got 'simd'"]),
     "negative value": (["g1=-1"], "planner.g1", ["a positive value"]),
     "negative seed": (["seed=-3"], "planner.seed", [">= 0"]),
     "negative sweeps": (["smooth_sweeps=-1"], "planner.smooth_sweeps", ["0 or more"]),

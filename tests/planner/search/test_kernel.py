@@ -17,7 +17,7 @@ from planner.scenario import load_scenario, with_settings
 from planner.search import grow_birrt, grow_rrt
 from planner.search.pep import find_peps
 from planner.search.reference import grow_birrt_reference, grow_rrt_reference
-from planner.search.variants import VARIANTS, ConnectVariant
+from planner.search.variants import PAPER, VARIANTS, ConnectVariant
 from planner.validity import CompiledChecker
 from planner.validity.reference import CollisionChecker
 
@@ -107,6 +107,40 @@ def test_rrt_kernel_grows_the_reference_tree(name):
     assert k == len(b) > 1
     for name_ in ("nodes", "parent", "edges", "torques"):
         assert np.array_equal(getattr(a, name_)[:k], getattr(b, name_)[:k]), name_
+
+
+LANES = {"pvm_arithmetic": "lanes"}
+
+
+@pytest.mark.parametrize("name,variant", [("scenario_a", PAPER), ("scenario_b", VARIANTS["birrt-connect"])])
+def test_with_pvm_in_lanes_the_kernel_grows_the_reference_trees(name, variant):
+    """pvm_arithmetic = "lanes": the kernel extends both trees' random seeds in one lane call, the
+    reference one node at a time through PVMLaneExtender; a lane's result does not depend on the
+    others in its call, so the trees are the same, node for node.  They are not the scalar trees."""
+    sc, model, checker, com, peps = _setup(name)
+    lanes = with_settings(sc, LANES, "test")
+    fast = grow_birrt(model, lanes, checker, com, peps, np.random.default_rng(13), iterations=1500, variant=variant)
+    slow = grow_birrt_reference(model, lanes, checker, com, peps, np.random.default_rng(13), iterations=1500,
+                                variant=variant)
+    _assert_same_search(fast, slow, 1500)
+    scalar = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(13), iterations=1500, variant=variant)
+    k = min(len(fast.trees[0]), len(scalar.trees[0]))
+    assert not np.array_equal(fast.trees[0].edges[:k], scalar.trees[0].edges[:k])
+    # The same extensions to rounding: the first edges (before any decision went the other way).
+    assert np.allclose(fast.trees[0].edges[1:20], scalar.trees[0].edges[1:20], rtol=1e-12, atol=1e-14)
+
+
+def test_rrt_kernel_with_pvm_in_lanes_grows_the_reference_tree():
+    sc, model, checker, com, _ = _setup("scenario_a")
+    lanes = with_settings(sc, LANES, "test")
+    fast = grow_rrt(model, lanes, checker, com, np.random.default_rng(6), iterations=1500)
+    slow = grow_rrt_reference(model, lanes, checker, com, np.random.default_rng(6), iterations=1500)
+    assert fast.pair == slow.pair and fast.distance == slow.distance
+    for key in ("attempts", "rejected", "nodes"):
+        assert fast.stats[key] == slow.stats[key], key
+    k = len(fast.trees[0])
+    for name_ in ("nodes", "parent", "edges", "torques"):
+        assert np.array_equal(getattr(fast.trees[0], name_)[:k], getattr(slow.trees[0], name_)[:k]), name_
 
 
 def _same_trees(a, b):

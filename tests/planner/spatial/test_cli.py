@@ -59,6 +59,13 @@ def test_a_planner_without_a_spatial_search_isrefused(tmp_path, capsys, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]
 
 
+def test_pvm_in_lanes_isrefused_for_a_spatial_robot(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, ["plan", _copy(tmp_path), "--set", "pvm_arithmetic=lanes"], "planner.pvm_arithmetic",
+            "'scalar' for a spatial robot")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.toml"]
+
+
 @pytest.mark.slow
 def test_a_spatial_plan_writes_its_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
