@@ -47,9 +47,11 @@ def _random_args(f, rng, count=None):
 class ModelFigures:
     """What ``bench-model`` measured, in µs: ``functions`` {kind: (single call, per batched item)}
     for every generated function; ``lanes`` (the generated propagate batched, the lane kernel) per
-    propagation of the torque permutation, for a planar model (else None)."""
+    propagation of the torque permutation, and ``pvm_lanes`` (extend_pvm batched, the lane kernel)
+    per PVM extension, for a planar model (else None)."""
     functions: dict
     lanes: tuple | None
+    pvm_lanes: tuple | None = None
 
 
 def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=print) -> ModelFigures:
@@ -70,7 +72,8 @@ def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=p
     rng = np.random.default_rng(0)
     out(f"model {robot.name} ({robot.n} joints), library {model.library}")
     out(f"modelgen: generate {t1 - t0:.2f} s, compile {t2 - t1:.2f} s; load from cache {t4 - t3:.3f} s")
-    out(f"{'function':24s} {'single us/call':>15s} {'batch us/item':>14s}   (batch of {batch})")
+    width = max(24, *(len(kind) for kind in model.fn))
+    out(f"{'function':{width}s} {'single us/call':>15s} {'batch us/item':>14s}   (batch of {batch})")
     figures = {}
     for kind, f in model.fn.items():
         single_args = _random_args(f, rng)
@@ -78,12 +81,33 @@ def run_model_benchmark(robot_path, *, batch: int = 1000, repeat: int = 5, out=p
         t_single = _best_time(lambda: f(*single_args), repeat, 2000)
         t_batch = _best_time(lambda: f.batch(*batch_args), repeat, 20) / batch
         figures[kind] = (t_single * 1e6, t_batch * 1e6)
-        out(f"{kind:24s} {t_single * 1e6:15.2f} {t_batch * 1e6:14.3f}")
+        out(f"{kind:{width}s} {t_single * 1e6:15.2f} {t_batch * 1e6:14.3f}")
     per_ext = figures["extend_pvm"][1]
     out(f"propagation kernel (extend_pvm, batched): {per_ext:.3f} us per extension; "
         f"floor for one BiRRT iteration (2 extensions): {2 * per_ext:.3f} us")
     lanes = _lane_figures(model, rng, batch, repeat, out) if robot.kind == "planar" else None
-    return ModelFigures(figures, lanes)
+    pvm_lanes = _pvm_lane_figures(model, rng, batch, repeat, out) if robot.kind == "planar" else None
+    return ModelFigures(figures, lanes, pvm_lanes)
+
+
+def _pvm_lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, float]:
+    """The PVM extension batched: the generated extend_pvm (one at a time) against the lane kernel
+    (SR_LANES at a time, as ``pvm_arithmetic = "lanes"`` runs it); µs per extension."""
+    from modelgen.settings import LANES
+
+    from ..scenario import PlannerSettings
+    from ..search.extend import PVMExtender, PVMLaneExtender
+
+    settings = PlannerSettings()
+    scalar_ext, lane_ext = PVMExtender(model, settings, +1), PVMLaneExtender(model, settings, +1)
+    nodes = rng.uniform(-1.0, 1.0, (batch, model.node_size))
+    seeds = rng.uniform(-1.0, 1.0, (batch, model.node_size))
+    scalar = _best_time(lambda: scalar_ext(nodes, seeds), repeat, 20) / batch * 1e6
+    vector = _best_time(lambda: lane_ext(nodes, seeds), repeat, 20) / batch * 1e6
+    out(f"PVM extension, batched: extend_pvm {scalar:.3f} us, in SIMD lanes {vector:.3f} us per extension "
+        f"({scalar / vector:.1f}x); floor for one BiRRT iteration with pvm_arithmetic = lanes (its 2 "
+        f"extensions in one group of {LANES}): at most {LANES * vector:.3f} us")
+    return scalar, vector
 
 
 def _lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, float]:

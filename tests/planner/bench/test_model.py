@@ -70,19 +70,27 @@ def test_the_printout_has_a_line_per_function_the_kernels_floor_and_the_lane_cos
     assert lines[0].startswith("model cbk-pan-planar-3dof (3 joints), library ")
     assert lines[1].startswith("modelgen: generate ") and "load from cache" in lines[1]
     assert lines[2].endswith("(batch of 3)")
-    rows = lines[3:-2]
+    rows = lines[3:-3]
     assert [row.split()[0] for row in rows] == list(figures)
     for row, (single, batched) in zip(rows, figures.values()):
         assert math.isclose(float(row.split()[1]), single, abs_tol=0.005)
         assert math.isclose(float(row.split()[2]), batched, abs_tol=0.0005)
     floor = re.fullmatch(r"propagation kernel \(extend_pvm, batched\): ([\d.]+) us per extension; floor for one "
-                         r"BiRRT iteration \(2 extensions\): ([\d.]+) us", lines[-2])
+                         r"BiRRT iteration \(2 extensions\): ([\d.]+) us", lines[-3])
     per_extension = figures["extend_pvm"][1]
     assert floor and math.isclose(float(floor[1]), per_extension, abs_tol=0.0005)
     assert math.isclose(float(floor[2]), 2 * per_extension, abs_tol=0.0005)
     lanes = re.fullmatch(r"torque permutation, 27 propagations per extension: propagate batched ([\d.]+) us, "
-                         r"in SIMD lanes ([\d.]+) us per propagation \(([\d.]+)x\)", lines[-1])
+                         r"in SIMD lanes ([\d.]+) us per propagation \(([\d.]+)x\)", lines[-2])
     scalar, vector = measured.lanes
     assert lanes and math.isclose(float(lanes[1]), scalar, abs_tol=0.0005)
     assert math.isclose(float(lanes[2]), vector, abs_tol=0.0005)
     assert math.isclose(float(lanes[3]), scalar / vector, abs_tol=0.05)
+    pvm = re.fullmatch(r"PVM extension, batched: extend_pvm ([\d.]+) us, in SIMD lanes ([\d.]+) us per extension "
+                       r"\(([\d.]+)x\); floor for one BiRRT iteration with pvm_arithmetic = lanes \(its 2 extensions "
+                       r"in one group of 4\): at most ([\d.]+) us", lines[-1])
+    scalar, vector = measured.pvm_lanes
+    assert pvm and math.isclose(float(pvm[1]), scalar, abs_tol=0.0005)
+    assert math.isclose(float(pvm[2]), vector, abs_tol=0.0005)
+    assert math.isclose(float(pvm[3]), scalar / vector, abs_tol=0.05)
+    assert math.isclose(float(pvm[4]), 4 * vector, abs_tol=0.0005)
