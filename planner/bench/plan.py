@@ -4,7 +4,8 @@ Prints per-seed results and a summary: proper trajectories, mean raw (connected,
 and final tip errors, the wall time of every stage of each plan (search, connection, smoothing,
 refinement, timing, verification, report) and of writing its result folder (output), per run and
 in total, search time per iteration and its ratio to the compiled propagation kernel's batched
-cost for two extensions (measured in the same run).  The model is loaded once per worker, as
+cost for two extensions, or with ``pvm_arithmetic = "lanes"`` for the lane group of four that
+holds them (measured in the same run).  The model is loaded once per worker, as
 ``plan()`` with ``model=`` does it; the workers run in parallel (``--workers 1`` for timings
 without a neighbour).
 
@@ -25,6 +26,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from modelgen.settings import LANES
+
 from ..errors import UserError
 from ..io.plan_result import write_plan_result
 from ..model import load_model
@@ -32,7 +35,7 @@ from ..parallel import run_jobs
 from ..pipeline import STAGES, plan
 from ..resources import check_plan_resources
 from ..scenario import apply_overrides, load_scenario, with_settings
-from ..search.extend import PVMExtender
+from ..search.extend import PVMExtender, PVMLaneExtender
 from ..search.space import StateSpace
 
 __all__ = ["run_plan_benchmark", "FLOOR_NODES"]
@@ -77,21 +80,23 @@ def _one(args):
 FLOOR_NODES = 4096
 
 
-def _kernel_floor_us(scenario_path, nodes: np.ndarray | None = None) -> float:
-    """Two batched PVM extensions (µs): from `nodes` (default: the start, at rest) toward random seeds."""
-    sc = load_scenario(scenario_path)
+def _kernel_floor_us(scenario_path, nodes: np.ndarray | None = None, overrides=()) -> float:
+    """The PVM extensions of one BiRRT iteration (µs), batched, from `nodes` (default: the start, at
+    rest) toward random seeds: two extend_pvm, or with ``pvm_arithmetic = "lanes"`` one lane group
+    (SR_LANES extensions' cost for the iteration's two, as the search calls it)."""
+    sc = apply_overrides(load_scenario(scenario_path), list(overrides))
     model = load_model(sc.robot.path)
-    f = model.fn["extend_pvm"]
     rng = np.random.default_rng(0)
     if nodes is None:
         nodes = np.tile(np.r_[0.0, sc.start.joints, np.zeros(model.n + 1)], (FLOOR_NODES, 1))
         seeds = nodes[:, :model.n + 1] + rng.uniform(-1, 1, (FLOOR_NODES, model.n + 1))
     else:
         seeds = StateSpace.for_scenario(sc).sample(rng, len(nodes))[:, :model.n + 1]
-    gains = PVMExtender(model, sc.settings, +1).gains
+    lanes = sc.settings.pvm_arithmetic == "lanes"
+    extend = (PVMLaneExtender if lanes else PVMExtender)(model, sc.settings, +1)
     # The least of 20 batches: a shared machine slows some of them down, never speeds one up.
-    best = min(_timed(lambda: f.batch(nodes, seeds, gains)) for _ in range(20))
-    return 2 * best / len(nodes) * 1e6
+    best = min(_timed(lambda: extend(nodes, seeds)) for _ in range(20))
+    return (LANES if lanes else 2) * best / len(nodes) * 1e6
 
 
 def _breakdown(stages: dict) -> str:
@@ -142,8 +147,10 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
         bar.close()
     rows.sort(key=lambda r: r["seed"])
     nodes = np.concatenate([r.pop("floor_nodes") for r in rows])
-    floor = _kernel_floor_us(scenario, nodes[np.random.default_rng(0).permutation(len(nodes))[:FLOOR_NODES]])
-    floor_at_start = _kernel_floor_us(scenario)
+    floor = _kernel_floor_us(scenario, nodes[np.random.default_rng(0).permutation(len(nodes))[:FLOOR_NODES]],
+                             overrides)
+    floor_at_start = _kernel_floor_us(scenario, overrides=overrides)
+    lanes = apply_overrides(load_scenario(scenario), list(overrides)).settings.pvm_arithmetic == "lanes"
     raw_p = np.array([r["raw"].tip_position_error_m for r in rows])
     raw_a = np.array([r["raw"].tip_angle_error_rad for r in rows])
     us = np.array([r["us_per_iteration"] for r in rows])
@@ -162,7 +169,8 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
     out(f"{scenario}: {summary['proper']}/{summary['runs']} proper at {iterations} iterations; mean raw error "
         f"{summary['raw_position_mean_m']:.4f} m {summary['raw_angle_mean_rad']:.4f} rad; "
         f"{summary['us_per_iteration_mean']:.1f} us/iteration ({workers} workers in parallel); kernel floor "
-        f"(2 batched extensions from the trees' nodes) {floor:.2f} us/iteration, ratio "
+        f"({f'its 2 extensions in one lane group of {LANES},' if lanes else '2 batched extensions'} from the "
+        f"trees' nodes) {floor:.2f} us/iteration, ratio "
         f"{summary['ratio_to_floor']:.2f}; from the start at rest {floor_at_start:.2f} us, ratio "
         f"{summary['ratio_to_floor_at_start']:.2f}")
     return summary

@@ -1,6 +1,7 @@
-"""spacerrt bench-plan's arithmetic: the floor is two batched extensions, measured from the
-runs' own tree nodes and from the start at rest, and the ratios are the search's µs per
-iteration over them (figures, so only their consistency is checked, never a speed)."""
+"""spacerrt bench-plan's arithmetic: the floor is two batched extensions (one lane group of four
+with the PVM in lanes), measured from the runs' own tree nodes and from the start at rest, and the
+ratios are the search's µs per iteration over them (figures, so only their consistency is checked,
+never a speed)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -36,3 +37,22 @@ def test_summary_ratios_are_the_search_time_over_the_floors():
     assert summary["ratio_to_floor"] == pytest.approx(us / summary["kernel_floor_us"])
     assert summary["ratio_to_floor_at_start"] == pytest.approx(us / summary["kernel_floor_at_start_us"])
     assert "ratio" in lines[-1] and "from the start at rest" in lines[-1]
+
+
+@pytest.mark.parametrize("overrides, extensions", [((), 2), (["pvm_arithmetic=lanes"], 4)])
+def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_them(monkeypatch, overrides,
+                                                                                   extensions):
+    """Two extend_pvm; with the PVM in lanes one group of SR_LANES (4) extensions, the cost the
+    search pays for its two.  The timer is replaced: the arithmetic is checked, not a speed."""
+    from planner.bench import plan as bench_plan
+
+    calls, made = [], []
+    monkeypatch.setattr(bench_plan, "_timed", lambda fn: (calls.append(fn()), 1.0)[1])
+    for name in ("PVMExtender", "PVMLaneExtender"):
+        cls = getattr(bench_plan, name)
+        monkeypatch.setattr(bench_plan, name, lambda *a, _cls=cls, _name=name: (made.append(_name), _cls(*a))[1])
+    assert bench_plan._kernel_floor_us(SCENARIO_A, overrides=overrides) == pytest.approx(
+        extensions / FLOOR_NODES * 1e6)
+    states, torques = calls[0]
+    assert states.shape == (FLOOR_NODES, 4, 8) and torques.shape == (FLOOR_NODES, 3)
+    assert made == ["PVMLaneExtender" if overrides else "PVMExtender"]
