@@ -81,6 +81,26 @@ def planar_models(models):
 
 
 @pytest.fixture(scope="session")
+def no_lane_model(robot_files, tmp_path_factory):
+    """The 1-link test robot built as a model without the lane unit (LANE_MAX_JOINTS lowered to 0
+    while it is generated, as for robots of more joints than the limit)."""
+    from modelgen import build
+    from modelgen.spec import load_robot as load
+    from planner.model import load_model
+
+    root = tmp_path_factory.mktemp("no_lanes")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(build, "LANE_MAX_JOINTS", 0)
+        robot = load(robot_files[1])
+        build.generate(robot, root)
+        build.compile_library(robot, root)
+        model = load_model(robot_files[1], root, log=lambda m: None)   # under the same limit: no rebuild
+    folder = model.library.parent.parent
+    assert not list(folder.glob("*_lanes.c")) and "#define SR_HAS_LANES 0" in (folder / "model_config.h").read_text()
+    return model
+
+
+@pytest.fixture(scope="session")
 def repository_models():
     """Every robot of params/robots/, built into the repository's generated/ folder if it is not
     already.  Command-line tests that read a command's stderr use it: in a fresh clone the first

@@ -103,19 +103,10 @@ def test_bad_shapes_are_refused(model):
         lanes(np.zeros((2, model.node_size)), np.zeros((3, model.node_size)))
 
 
-def test_a_model_without_the_lane_unit_extends_one_at_a_time(robot_files, tmp_path, monkeypatch):
+def test_a_model_without_the_lane_unit_extends_one_at_a_time(no_lane_model):
     """Robots with more joints than LANE_MAX_JOINTS get no lane unit (here: the limit lowered to 0
-    for the 1-link test robot); their extend_pvm_lanes is the generated extend_pvm."""
-    from modelgen import build as modelgen_build
-    from modelgen.spec import load_robot
-    from planner.model import load_model
-
-    monkeypatch.setattr(modelgen_build, "LANE_MAX_JOINTS", 0)
-    robot = load_robot(robot_files[1])
-    modelgen_build.generate(robot, tmp_path)
-    modelgen_build.compile_library(robot, tmp_path)
-    small = load_model(robot_files[1], tmp_path, log=lambda m: None)
-    assert "#define SR_HAS_LANES 0" in (small.library.parent.parent / "model_config.h").read_text()
+    for the 1-link test robot, tests/conftest.py); their extend_pvm_lanes is the generated extend_pvm."""
+    small = no_lane_model
     for s, direction, near, seeds in cases(small, 6, count=5):
         want = PVMExtender(small, s, direction)(near, seeds)
         got = PVMLaneExtender(small, s, direction)(near, seeds)

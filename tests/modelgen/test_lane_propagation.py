@@ -90,20 +90,9 @@ def test_any_number_of_torques_gives_each_its_own_propagation(model):
     assert np.array_equal(lanes(x0, u[::-1], dt), full[::-1])     # a torque's lane does not matter
 
 
-def test_a_model_without_the_lane_unit_propagates_torque_by_torque(robot_files, tmp_path, monkeypatch):
+def test_a_model_without_the_lane_unit_propagates_torque_by_torque(no_lane_model):
     """Robots with more joints than LANE_MAX_JOINTS get no lane unit (here: the limit lowered to 0
-    for the 1-link test robot); their propagate_lanes is the generated propagate."""
-    from modelgen import build
-    from modelgen.spec import load_robot
-    from planner.model import load_model
-
-    monkeypatch.setattr(build, "LANE_MAX_JOINTS", 0)
-    robot = load_robot(robot_files[1])
-    build.generate(robot, tmp_path)          # in this process, where the limit is lowered
-    build.compile_library(robot, tmp_path)
-    model = load_model(robot_files[1], tmp_path, log=lambda m: None)
-    folder = model.library.parent.parent
-    assert not list(folder.glob("*_lanes.c")) and "#define SR_HAS_LANES 0" in (folder / "model_config.h").read_text()
-    lanes = LanePropagator(model)
-    for x0, u, dt in cases(model, 6, count=10, torques=3):
-        assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
+    for the 1-link test robot, tests/conftest.py); their propagate_lanes is the generated propagate."""
+    lanes = LanePropagator(no_lane_model)
+    for x0, u, dt in cases(no_lane_model, 6, count=10, torques=3):
+        assert np.array_equal(lanes(x0, u, dt), generated(no_lane_model, x0, u, dt))
