@@ -1,7 +1,7 @@
 """The native build (modelgen.compile): the hot units compiled for this CPU, nothing else; a
 portable build on request; a library from another CPU compiled again; and the same doubles
-either way, for a planar search, a spatial 6-joint PVM extension and the 5-joint planar propagation
-(plain and in SIMD lanes)."""
+either way, for a planar search (with the PVM plain and in SIMD lanes), a spatial 6-joint PVM
+extension and the 5-joint planar propagation and PVM extension (plain and in SIMD lanes)."""
 from __future__ import annotations
 
 import json
@@ -120,14 +120,15 @@ def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_pat
     native = repository_models["cbk_pan_planar_3dof"]
     portable = portable_build(native, "cbk_pan_planar_3dof", "cbk-pan-planar-3dof", tmp_path, monkeypatch)
     assert not set(NATIVE_FLAGS) & built_with(portable)
-    runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
-                 smooth=False, refine=False, verify=False) for m in (native, portable)]
-    a, b = (r.search for r in runs)
-    assert a.pair == b.pair and a.distance == b.distance
-    for ta, tb in zip(a.trees, b.trees):
-        assert ta.count == tb.count
-        assert np.array_equal(ta.nodes[:ta.count], tb.nodes[:tb.count])
-        assert np.array_equal(ta.torques[:ta.count], tb.torques[:tb.count])
+    for settings in ({}, {"pvm_arithmetic": "lanes"}):     # the PVM in lanes: AVX2's 4 doubles against SSE2's 2
+        runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
+                     smooth=False, refine=False, verify=False, settings=settings) for m in (native, portable)]
+        a, b = (r.search for r in runs)
+        assert a.pair == b.pair and a.distance == b.distance
+        for ta, tb in zip(a.trees, b.trees):
+            assert ta.count == tb.count
+            assert np.array_equal(ta.nodes[:ta.count], tb.nodes[:tb.count])
+            assert np.array_equal(ta.torques[:ta.count], tb.torques[:tb.count])
 
 
 @pytest.mark.slow
@@ -153,7 +154,8 @@ def test_a_portable_spatial_build_extends_to_the_same_doubles(repository_models,
 def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(repository_models, tmp_path, monkeypatch):
     """The 5-joint model is where GCC 12 fused a multiply-add under -march=native without -mno-fma
     (11 of 300 random propagations differed); its lane propagation too."""
-    from planner.search.extend import TorquePermutationExtender
+    from planner.scenario import PlannerSettings
+    from planner.search.extend import PVMLaneExtender, TorquePermutationExtender
 
     native = repository_models["servicer_planar_5dof"]
     portable = portable_build(native, "servicer_planar_5dof", "servicer-planar-5dof", tmp_path, monkeypatch)
@@ -171,3 +173,6 @@ def test_a_portable_5_joint_planar_build_propagates_to_the_same_doubles(reposito
     extenders = [TorquePermutationExtender(m, settings, None, +1) for m in (native, portable)]   # no space: no choice
     for node in x0[:40]:
         assert np.array_equal(extenders[0].propagate(node), extenders[1].propagate(node))
+    for direction in (+1, -1):
+        want, got = (PVMLaneExtender(m, PlannerSettings(), direction)(x0, seeds) for m in (native, portable))
+        assert np.array_equal(want[0], got[0]) and np.array_equal(want[1], got[1])
