@@ -203,9 +203,20 @@ def with_plan_arguments(scenario, iterations=None, seed=None, planner=None, sett
 
 
 def with_settings(scenario: Scenario, values: dict, source: str = "plan()") -> Scenario:
-    """Override planner settings by name, type-checked like a scenario's [planner] table."""
+    """Override planner settings by name, type-checked like a scenario's [planner] table (and for
+    the scenario's kind of robot, :func:`check_settings_for_robot`)."""
     reader = TableReader(source, dict(values), "planner")
-    return dataclasses.replace(scenario, settings=settings_from_table(source, reader, scenario.settings))
+    settings = settings_from_table(source, reader, scenario.settings)
+    check_settings_for_robot(source, getattr(scenario, "kind", "planar"), settings)
+    return dataclasses.replace(scenario, settings=settings)
+
+
+def check_settings_for_robot(path, kind: str, s: PlannerSettings) -> None:
+    """SpecError for a setting the robot's kind ("planar" or "spatial") cannot honour: the PVM in
+    SIMD lanes is the planar models' (modelgen/lanes.py); a spatial extension has no lane version."""
+    if kind == "spatial" and s.pvm_arithmetic != "scalar":
+        raise SpecError(path, "planner.pvm_arithmetic", f"'scalar' for a spatial robot (its extension has no lane "
+                                                        f"version); got {s.pvm_arithmetic!r}")
 
 
 def load_scenario(path: Path | str) -> Scenario:

@@ -2,9 +2,10 @@
    operation, over the lane versions of its right-hand side and satellite rate (<robot>_rhs_lanes,
    <robot>_rate_lanes, emitted by modelgen/lanes.py).  Two uses:
    - propagate_lanes: one node under many torques (the torque permutation's 3^n per extension);
-   - extend_pvm_lanes: PVM extensions of many nodes toward their seeds (the search's pvm_lanes
-     mode: the two trees' random-seed extensions of an iteration in one call), each lane's torque
-     by the generated pvm_torque, the very function the generated extend_pvm calls.
+   - extend_pvm_lanes: PVM extensions of many nodes toward their seeds (the search's extension
+     mode 2, pvm_arithmetic = "lanes": the two trees' random-seed extensions of an iteration in
+     one call), each lane's torque by the generated pvm_torque, the very function the generated
+     extend_pvm calls.
    Compiled with libm's sin and cos in the lanes (SR_LANE_LIBM) they give the generated propagate's
    and extend_pvm's doubles bit for bit; with lane_math.h's they differ from them by what the two
    sines differ by (below an ulp each).  A group whose right-hand side meets an angle beyond

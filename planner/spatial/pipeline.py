@@ -85,10 +85,6 @@ def _overrides(scenario, iterations, seed, planner, settings) -> SpatialScenario
         raise SpecError(scenario.path, "planner.planner", f"a planner with a spatial search "
                                                           f"({', '.join(SPATIAL_PLANNERS)}); got "
                                                           f"{scenario.settings.planner!r}")
-    if scenario.settings.pvm_arithmetic != "scalar":     # the lane code is the planar models' (modelgen/lanes.py)
-        raise SpecError(scenario.path, "planner.pvm_arithmetic", f"'scalar' for a spatial robot (its extension has "
-                                                                 f"no lane version); got "
-                                                                 f"{scenario.settings.pvm_arithmetic!r}")
     return scenario
 
 

@@ -112,3 +112,25 @@ def test_a_model_without_the_lane_unit_extends_one_at_a_time(no_lane_model):
         got = PVMLaneExtender(small, s, direction)(near, seeds)
         # (the batched generated function gives a 1-joint robot's torques as a vector)
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], np.reshape(want[1], got[1].shape))
+
+
+def test_each_extension_of_a_call_has_its_own_gains(model):
+    """The search puts tree 1 (+dt) and tree 2 (-dt) in one call: every extension of a call is
+    computed with its own gains row (direction, dt, torque scaling and gains mixed here)."""
+    rng = np.random.default_rng(7)
+    lanes = PVMLaneExtender(model, settings(), +1)
+    for count in (2, 5, 8):
+        near = rng.uniform(-1.5, 1.5, (count, model.node_size))
+        seeds = np.ascontiguousarray((near + rng.uniform(-1.0, 1.0, near.shape))[:, :model.n + 1])
+        gains = np.column_stack([rng.uniform(0.2, 1.0, count), rng.uniform(0.5, 3.0, count),
+                                 rng.uniform(0.1, 0.5, count), rng.choice([1.0, -1.0], count),
+                                 rng.uniform(0.2, 0.6, count), rng.choice([0.0, 1.0], count)])
+        states = np.empty((count, model.substeps, model.node_size))
+        torques = np.empty((count, model.n))
+        assert lanes.lane_fn(count, near.ctypes.data, seeds.ctypes.data, gains.ctypes.data, states.ctypes.data,
+                             torques.ctypes.data) == 0
+        for e in range(count):
+            want_states, want_u = model.fn["extend_pvm"](near[e], seeds[e], gains[e])
+            assert np.array_equal(torques[e], np.ravel(want_u))
+            want = np.asarray(want_states).reshape(model.substeps, model.node_size)
+            assert np.all(np.abs(states[e] - want) <= 1e-11 * (1 + np.abs(want)))

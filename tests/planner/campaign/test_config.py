@@ -108,6 +108,15 @@ def test_a_spatial_scenario_refuses_planners_without_a_spatial_search():
     assert "(spatial: birrt-pvm, birrt-connect, birrt-bias)" in message
 
 
+def test_a_spatial_scenario_refuses_the_pvm_in_lanes_as_an_override_and_as_a_swept_value():
+    with pytest.raises(SpecError, match="planner.pvm_arithmetic.*'scalar' for a spatial robot"):
+        load_scenarios(CampaignConfig((HANDLE,), overrides=("pvm_arithmetic=lanes",)))
+    both = CampaignConfig((SCENARIO_A, HANDLE), planners=("birrt-pvm",),
+                          grid=parse_grid(["pvm_arithmetic=scalar,lanes"]))
+    with pytest.raises(CampaignError, match="pvm_arithmetic.*'scalar' for a spatial robot"):
+        run_grid(both, load_scenarios(both))
+
+
 def test_run_grid_nests_planners_iterations_swept_values_and_seeds_in_that_order():
     c = config(planners=("rrt-pvm", "birrt-pvm"), iterations=(20, 10), runs=2, seed_base=7,
                grid=parse_grid(["dt=0.4,0.2"]))
