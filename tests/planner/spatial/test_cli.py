@@ -38,7 +38,9 @@ def _copy(tmp_path, old: str = "", new: str = "") -> Path:
      "start.joints_deg[3]"),
     ("tip_position = [0.97, 0.15, 0.95]", "tip_position = [3.0, 0.15, 0.95]", "goal.tip_position"),
     ("iterations = 4000", "iterations = 4000\nfoo = 1", "planner.foo"),
-], ids=["rpy length", "negative tilt", "zero size", "joint count", "joint limit", "unreachable", "unknown key"])
+    ("iterations = 4000", 'iterations = 4000\npvm_arithmetic = "lanes"', "planner.pvm_arithmetic"),
+], ids=["rpy length", "negative tilt", "zero size", "joint count", "joint limit", "unreachable", "unknown key",
+        "PVM in lanes"])
 def test_bad_spatial_scenarios_arerefused(tmp_path, capsys, monkeypatch, old, new, key):
     monkeypatch.chdir(tmp_path)
     path = _copy(tmp_path, old, new)
