@@ -54,7 +54,7 @@ class PlannerSettings:
     torque_scaling: str = _setting("inertia", "'inertia': u = Gu H* (rate error); 'none': u = Gu (rate error), Eq. 24")
     pvm_arithmetic: str = _setting("scalar", "'scalar': the PVM extension in the generated extend_pvm; 'lanes': in "
                                              "SIMD lanes, both trees' random-seed steps in one call (faster; the "
-                                             "trees differ by rounding; planar compiled searches)")
+                                             "trees differ by rounding; the PVM planners of planar robots)")
     connect_every: int = _setting(5, "k: every k-th iteration a tree grows toward the other's closest node")
     connect_min_progress: float = _setting(1e-3, "a connection step's node is dropped unless it gets this fraction "
                                                  "closer to its target")
