@@ -82,19 +82,25 @@ static int ln_propagate(const double* const* x0, double (*u)[SR_LANES], const do
 
 #endif
 
-/* One propagation by the generated propagate (libm's sines), its column-major S x D written as rows. */
+/* A generated function's column-major S x D states written as rows (state after state). */
+static void ln_rows(const double* colmajor, double* rows) {
+  int s, k;
+  for (s = 0; s < SR_SUBSTEPS; ++s)
+    for (k = 0; k < LN_D; ++k) rows[s * LN_D + k] = colmajor[k * SR_SUBSTEPS + s];
+}
+
+/* One propagation by the generated propagate (libm's sines), its states as rows. */
 static int ln_propagate_one(const double* x0, const double* u, double dt, double* rows) {
   casadi_real w[SR_SZ(propagate, W)], out[SR_SUBSTEPS * LN_D];
   casadi_int iw[SR_SZ(propagate, IW)];
   const casadi_real* arg[SR_SZ(propagate, ARG)];
   casadi_real* res[SR_SZ(propagate, RES)];
-  int i, s, k;
+  int i;
   for (i = 0; i < SR_SZ(propagate, ARG); ++i) arg[i] = 0;
   for (i = 0; i < SR_SZ(propagate, RES); ++i) res[i] = 0;
   arg[0] = x0; arg[1] = u; arg[2] = &dt; res[0] = out;
   if (SR_FN(propagate)(arg, res, iw, w, 0)) return 1;
-  for (s = 0; s < SR_SUBSTEPS; ++s)
-    for (k = 0; k < LN_D; ++k) rows[s * LN_D + k] = out[k * SR_SUBSTEPS + s];
+  ln_rows(out, rows);
   return 0;
 }
 
@@ -104,13 +110,12 @@ static int ln_extend_one(const double* x0, const double* seed, const double* gai
   casadi_int iw[SR_SZ(extend_pvm, IW)];
   const casadi_real* arg[SR_SZ(extend_pvm, ARG)];
   casadi_real* res[SR_SZ(extend_pvm, RES)];
-  int i, s, k;
+  int i;
   for (i = 0; i < SR_SZ(extend_pvm, ARG); ++i) arg[i] = 0;
   for (i = 0; i < SR_SZ(extend_pvm, RES); ++i) res[i] = 0;
   arg[0] = x0; arg[1] = seed; arg[2] = gains; res[0] = out; res[1] = u;
   if (SR_FN(extend_pvm)(arg, res, iw, w, 0)) return 1;
-  for (s = 0; s < SR_SUBSTEPS; ++s)
-    for (k = 0; k < LN_D; ++k) rows[s * LN_D + k] = out[k * SR_SUBSTEPS + s];
+  ln_rows(out, rows);
   return 0;
 }
 

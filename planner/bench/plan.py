@@ -80,11 +80,11 @@ def _one(args):
 FLOOR_NODES = 4096
 
 
-def _kernel_floor_us(scenario_path, nodes: np.ndarray | None = None, overrides=()) -> float:
-    """The PVM extensions of one BiRRT iteration (µs), batched, from `nodes` (default: the start, at
-    rest) toward random seeds: two extend_pvm, or with ``pvm_arithmetic = "lanes"`` one lane group
-    (SR_LANES extensions' cost for the iteration's two, as the search calls it)."""
-    sc = apply_overrides(load_scenario(scenario_path), list(overrides))
+def _kernel_floor_us(sc, nodes: np.ndarray | None = None) -> float:
+    """The PVM extensions of one BiRRT iteration (µs) of the runs' scenario ``sc`` (overrides
+    applied), batched, from `nodes` (default: the start, at rest) toward random seeds: two
+    extend_pvm, or with ``pvm_arithmetic = "lanes"`` one lane group (SR_LANES extensions' cost for
+    the iteration's two, as the search calls it)."""
     model = load_model(sc.robot.path)
     rng = np.random.default_rng(0)
     if nodes is None:
@@ -147,10 +147,10 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
         bar.close()
     rows.sort(key=lambda r: r["seed"])
     nodes = np.concatenate([r.pop("floor_nodes") for r in rows])
-    floor = _kernel_floor_us(scenario, nodes[np.random.default_rng(0).permutation(len(nodes))[:FLOOR_NODES]],
-                             overrides)
-    floor_at_start = _kernel_floor_us(scenario, overrides=overrides)
-    lanes = apply_overrides(load_scenario(scenario), list(overrides)).settings.pvm_arithmetic == "lanes"
+    runs_scenario = apply_overrides(load_scenario(scenario), list(overrides))
+    floor = _kernel_floor_us(runs_scenario, nodes[np.random.default_rng(0).permutation(len(nodes))[:FLOOR_NODES]])
+    floor_at_start = _kernel_floor_us(runs_scenario)
+    lanes = runs_scenario.settings.pvm_arithmetic == "lanes"
     raw_p = np.array([r["raw"].tip_position_error_m for r in rows])
     raw_a = np.array([r["raw"].tip_angle_error_rad for r in rows])
     us = np.array([r["us_per_iteration"] for r in rows])

@@ -276,6 +276,13 @@ class Model:
     def sat_angle_increment(self, q0, q1):
         return self.fn["sat_angle_increment"](q0, q1)
 
+    def derive(self, key, build):
+        """``build()``, computed once per loaded model and kept under ``key`` in ``derived``: what
+        the refinement derives from this model's functions (its blocks, their compiled forms)."""
+        if key not in self.derived:
+            self.derived[key] = build()
+        return self.derived[key]
+
     def casadi(self, kind: str):
         """The symbolic ``casadi.Function`` behind ``fn[kind]`` (deserialised on first use from the
         text read when the model was loaded, so a rebuild meanwhile cannot swap it), for

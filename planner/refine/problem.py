@@ -163,12 +163,10 @@ def _dynamics_block(model, n, seg_idx) -> Block:
     """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) per segment, with
     the model's compiled residual and derivatives where it has them (every planar model built by
     this generator)."""
-    key = ("refine satellite angle",)            # built once per loaded model, as the separation blocks
-    if key not in model.derived:
-        fn = satellite_angle_residual(model.casadi("sat_angle_increment"), n)
-        model.derived[key] = (fn, _compiled_block(model), block_derivatives(fn))
-    fn, compiled, derivatives = model.derived[key]
-    return Block(fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=compiled, derivatives=derivatives)
+    forms = model.derive(("refine satellite angle",), lambda: _block_forms(
+        model, satellite_angle_residual(model.casadi("sat_angle_increment"), n), REFINE_KINDS))
+    return Block(forms.fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=forms.compiled,
+                 derivatives=forms.derivatives)
 
 
 def _tip_function(model, n, com):
@@ -178,23 +176,23 @@ def _tip_function(model, n, com):
 
 
 @dataclass(frozen=True)
-class _SeparationKind:
-    """One kind of collision pair's block: its SX function, derivatives and compiled form."""
+class _BlockForms:
+    """One block's SX function, its derivatives and its compiled form (None: the model has none)."""
     fn: object
     derivatives: object
     compiled: tuple | None
 
 
-def _separation_kind(model, kind: str) -> _SeparationKind:
+def _block_forms(model, fn, kinds) -> _BlockForms:
+    return _BlockForms(fn, block_derivatives(fn), _compiled_block(model, kinds))
+
+
+def _separation_kind(model, kind: str) -> _BlockForms:
     """The block of a pair kind, built once per loaded model (about 8 ms each) and kept with it:
     its parameters carry everything that differs between scenarios."""
-    key = ("refine separation", kind)
-    if key not in model.derived:
-        fn = separation_residual(model.casadi("joint_positions"), [link.length for link in model.robot.links],
-                                 model.robot.satellite.size, kind)
-        model.derived[key] = _SeparationKind(fn, block_derivatives(fn),
-                                             _compiled_block(model, separation_kind_names(kind)))
-    return model.derived[key]
+    return model.derive(("refine separation", kind), lambda: _block_forms(
+        model, separation_residual(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                                   model.robot.satellite.size, kind), separation_kind_names(kind)))
 
 
 class RefinementProblem:

@@ -42,20 +42,20 @@ def waypoint_points(model: Model):
     """A casadi.Function (Θ, q, system CoM) -> 2 x P matrix of all moving points of one waypoint
     (:func:`modelgen.nlp_blocks.moving_groups`, one group after another), and the columns of each
     pair kind's group; built once per loaded model."""
-    key = ("refine waypoint points",)
-    if key not in model.derived:
-        sat, q, com = ca.SX.sym("sat"), ca.SX.sym("q", model.n), ca.SX.sym("com", 2)
-        groups = moving_groups(model.casadi("joint_positions"), [link.length for link in model.robot.links],
-                               model.robot.satellite.size, sat, q, com)
-        cols_x, cols_y, columns = [], [], {}
-        for g in groups:
-            columns[g.kind] = np.arange(len(cols_x), len(cols_x) + len(g.x))
-            cols_x.extend(g.x)
-            cols_y.extend(g.y)
-        fn = ca.Function("waypoint_points", [sat, q, com], [ca.vertcat(ca.horzcat(*cols_x), ca.horzcat(*cols_y))])
-        fixed = {g.kind: g.fixed for g in groups if g.fixed is not None}
-        model.derived[key] = (fn, columns, fixed)
-    return model.derived[key]
+    return model.derive(("refine waypoint points",), lambda: _waypoint_points(model))
+
+
+def _waypoint_points(model: Model):
+    sat, q, com = ca.SX.sym("sat"), ca.SX.sym("q", model.n), ca.SX.sym("com", 2)
+    groups = moving_groups(model.casadi("joint_positions"), [link.length for link in model.robot.links],
+                           model.robot.satellite.size, sat, q, com)
+    cols_x, cols_y, columns = [], [], {}
+    for g in groups:
+        columns[g.kind] = np.arange(len(cols_x), len(cols_x) + len(g.x))
+        cols_x.extend(g.x)
+        cols_y.extend(g.y)
+    fn = ca.Function("waypoint_points", [sat, q, com], [ca.vertcat(ca.horzcat(*cols_x), ca.horzcat(*cols_y))])
+    return fn, columns, {g.kind: g.fixed for g in groups if g.fixed is not None}
 
 
 def waypoint_geometry(model: Model, checker: CollisionChecker):
@@ -147,11 +147,15 @@ def compiled_separations(model: Model | None):
     fixed (T, c, 2)), or None (a model without it).  Rows it does not take (more than 16 points,
     or numbers that are not finite, where C's comparisons and NumPy's minima treat NaN
     differently) go to NumPy's."""
-    try:
-        fn = model.lib[f"{model.robot.c_name}_separations"] if model is not None and model.lib is not None else None
-    except AttributeError:
+    if model is None or model.lib is None:
         return None
-    if fn is None:
+    return model.derive(("refine separations kernel",), lambda: _bound_separations(model))
+
+
+def _bound_separations(model: Model):
+    try:
+        fn = model.lib[f"{model.robot.c_name}_separations"]
+    except AttributeError:
         return None
     fn.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 6
     fn.restype = ctypes.c_int

@@ -11,6 +11,7 @@ import pytest
 
 from planner.bench.plan import FLOOR_NODES, _one, run_plan_benchmark
 from planner.pipeline import STAGES
+from planner.scenario import apply_overrides, load_scenario
 
 SCENARIO_A = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "scenario_a.toml"
 
@@ -51,7 +52,8 @@ def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_t
     for name in ("PVMExtender", "PVMLaneExtender"):
         cls = getattr(bench_plan, name)
         monkeypatch.setattr(bench_plan, name, lambda *a, _cls=cls, _name=name: (made.append(_name), _cls(*a))[1])
-    assert bench_plan._kernel_floor_us(SCENARIO_A, overrides=overrides) == pytest.approx(
+    runs_scenario = apply_overrides(load_scenario(SCENARIO_A), list(overrides))
+    assert bench_plan._kernel_floor_us(runs_scenario) == pytest.approx(
         extensions / FLOOR_NODES * 1e6)
     states, torques = calls[0]
     assert states.shape == (FLOOR_NODES, 4, 8) and torques.shape == (FLOOR_NODES, 3)
