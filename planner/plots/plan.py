@@ -12,13 +12,14 @@ import numbers
 from pathlib import Path
 
 import numpy as np
-from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.artist import Artist
 from matplotlib.patches import Polygon
 
-from .scene import GOAL, apply_box, draw_environment, new_figure, rectangle, scene_box, scene_figure
+from .plan_data import PlanFigureData, plan_figure_data
+from .scene import GOAL, apply_box, draw_environment, margins_in_inches, new_figure, rectangle, scene_box, scene_figure
 
-__all__ = ["plot_scene", "plot_time_histories", "animate", "write_plots", "MAX_FRAMES"]
+__all__ = ["plot_scene", "plot_time_histories", "animate", "write_plots", "draw_scene", "draw_time_histories",
+           "write_figure", "FIGURES", "MAX_FRAMES"]
 
 MAX_FRAMES = 150
 """Upper bound on the animation's frame count (keeps writing a GIF to a few seconds)."""
@@ -29,20 +30,13 @@ _ARM, _SATELLITE = "#1f4e9c", "#555555"
 _TIP, _RAW = "#d62728", "#ff9f1c"
 
 
+def _subscript(k: int) -> str:
+    """``k`` in Unicode subscript digits: plain text, so no mathtext parser to build (0.13 s)."""
+    return str(k).translate(str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉"))
+
+
 # --------------------------------------------------------------------------------------------
 # Geometry shared by the scene and the animation.
-
-def _system_com(result) -> np.ndarray:
-    sc = result.scenario
-    return np.asarray(result.model.system_com(sc.start.sat_angle, np.asarray(sc.start.joints, dtype=float)))
-
-
-def _points(result, sat_angle, q) -> np.ndarray:
-    """(N, n+2, 2): satellite CoM, joints 1..n, tip, for N states."""
-    sat_angle = np.atleast_1d(np.asarray(sat_angle, dtype=float))
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    return result.model.fn["joint_positions"].batch(sat_angle, q, _system_com(result))
-
 
 def _satellite_corners(result, sat_angle: float, center) -> np.ndarray:
     return rectangle(center, result.scenario.robot.satellite.size, sat_angle)
@@ -66,12 +60,17 @@ def _title(result) -> str:
 
 def plot_scene(result, path: Path | str, *, snapshots: int = _SNAPSHOTS, dpi: int = 130) -> Path:
     """Obstacles, margins, goal, satellite and arm snapshots (fading from start to end), the
-    delivered tip path and the raw connected path's tip path."""
+    delivered tip path and the raw connected path's tip path (``result``: a plan result or its
+    :class:`planner.plots.plan_data.PlanFigureData`)."""
     path = Path(path)
-    traj = result.trajectory
-    points = _points(result, traj.sat_angle, traj.q)          # (T, n+2, 2)
-    raw = result.raw_path
-    raw_tip = _points(result, raw.sat_angle, raw.q)[:, -1] if len(raw.q) else np.zeros((0, 2))
+    draw_scene(result, snapshots=snapshots).savefig(path, dpi=dpi)
+    return path
+
+
+def draw_scene(result, *, snapshots: int = _SNAPSHOTS):
+    """The figure :func:`plot_scene` saves."""
+    result = plan_figure_data(result)
+    traj, points, raw_tip = result.trajectory, result.points, result.raw_tip     # points: (T, n+2, 2)
 
     box = scene_box(result, points, [raw_tip])
     fig = scene_figure(box, 6.4, 2.6)
@@ -105,7 +104,7 @@ def plot_scene(result, path: Path | str, *, snapshots: int = _SNAPSHOTS, dpi: in
     ax.plot(traj.tip[:, 0], traj.tip[:, 1], color=_TIP, linewidth=1.8, zorder=6, label="delivered tip path")
     ax.plot(points[:, 0, 0], points[:, 0, 1], color=_SATELLITE, linewidth=0.8, linestyle=":", zorder=5,
             label="satellite CoM path")
-    com = _system_com(result)
+    com = result.com
     ax.plot([com[0]], [com[1]], marker="x", color="black", markersize=7, linestyle="none", zorder=7,
             label="system CoM")
 
@@ -115,9 +114,7 @@ def plot_scene(result, path: Path | str, *, snapshots: int = _SNAPSHOTS, dpi: in
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
     ax.set_title(_title(result), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig
 
 
 # --------------------------------------------------------------------------------------------
@@ -129,18 +126,28 @@ def _nearest_branch(angle: float, reference: float) -> float:
 
 
 def plot_time_histories(result, path: Path | str, *, dpi: int = 110) -> Path:
-    """Joint angles and rates, tip position and angle, satellite angle and joint torques vs time."""
+    """Joint angles and rates, tip position and angle, satellite angle and joint torques vs time
+    (``result``: a plan result or its :class:`planner.plots.plan_data.PlanFigureData`)."""
     path = Path(path)
+    draw_time_histories(result).savefig(path, dpi=dpi)
+    return path
+
+
+def draw_time_histories(result):
+    """The figure :func:`plot_time_histories` saves."""
+    result = plan_figure_data(result)
     sc, traj = result.scenario, result.trajectory
     t, n = traj.t, traj.q.shape[1]
     links = sc.robot.links
     colors = [f"C{i}" for i in range(n)]
     fig = new_figure(11.0, 9.5)
     axes = fig.subplots(3, 2, sharex=True)
+    margins_in_inches(fig, left=0.85, right=0.15, bottom=0.55, top=0.95, columns=2, rows=3, column_gap=0.95,
+                      row_gap=0.45)
 
     ax = axes[0, 0]
     for i in range(n):
-        ax.plot(t, np.degrees(traj.q[:, i]), color=colors[i], label=rf"$\theta_{i + 1}$")
+        ax.plot(t, np.degrees(traj.q[:, i]), color=colors[i], label=f"θ{_subscript(i + 1)}")
     for limit in sorted({lim for link in links for lim in link.joint_limits}):
         ax.axhline(math.degrees(limit), color="0.4", linestyle=":", linewidth=0.9)
     ax.set_ylabel("joint angle (deg)")
@@ -148,7 +155,7 @@ def plot_time_histories(result, path: Path | str, *, dpi: int = 110) -> Path:
 
     ax = axes[0, 1]
     for i in range(n):
-        ax.plot(t, np.degrees(traj.dq[:, i]), color=colors[i], label=rf"$\dot\theta_{i + 1}$")
+        ax.plot(t, np.degrees(traj.dq[:, i]), color=colors[i], label=f"dθ{_subscript(i + 1)}/dt")
     ax.set_ylabel("joint rate (deg/s)")
     ax.set_title("joint rates", fontsize=10)
 
@@ -179,7 +186,7 @@ def plot_time_histories(result, path: Path | str, *, dpi: int = 110) -> Path:
 
     ax = axes[2, 1]
     for i in range(n):
-        ax.plot(t, traj.torque[:, i], color=colors[i], label=rf"$u_{i + 1}$")
+        ax.plot(t, traj.torque[:, i], color=colors[i], label=f"u{_subscript(i + 1)}")
         ax.axhline(links[i].max_torque, color=colors[i], linestyle="--", linewidth=0.8)
         ax.axhline(-links[i].max_torque, color=colors[i], linestyle="--", linewidth=0.8)
     ax.set_ylabel("joint torque (N m)")
@@ -191,9 +198,7 @@ def plot_time_histories(result, path: Path | str, *, dpi: int = 110) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     fig.suptitle(_title(result), fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    return path
+    return fig
 
 
 # --------------------------------------------------------------------------------------------
@@ -228,10 +233,11 @@ def _write_gif(result, path: Path, fps: int, dpi: int = 80) -> Path:
     """The static scene (axes, obstacles, goal, faint tip path) is drawn once and put back as a
     backdrop behind an axes with its decorations switched off, so each frame redraws only the
     moving satellite, arm, tip trail and clock, not the ticks and labels."""
+    from matplotlib.animation import FuncAnimation, PillowWriter  # here: 0.09 s of import, for --animate only
     if not (isinstance(fps, numbers.Integral) and not isinstance(fps, bool) and fps > 0):
         raise ValueError(f"fps must be a positive integer, got {fps!r}")
-    traj = result.trajectory
-    points = _points(result, traj.sat_angle, traj.q)
+    result = plan_figure_data(result)
+    traj, points = result.trajectory, result.points
     frames = _frame_indices(len(traj.t), fps)
 
     box = scene_box(result, points, [])
@@ -244,7 +250,6 @@ def _write_gif(result, path: Path, fps: int, dpi: int = 80) -> Path:
     ax.set_ylabel("y (m)")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_title(f"{result.scenario.name} · {result.report.planner}", fontsize=10)
-    fig.tight_layout()
     fig.canvas.draw()
     background = np.asarray(fig.canvas.buffer_rgba()).copy()
     for artist in [*ax.patches, *ax.lines, *ax.texts]:
@@ -277,11 +282,23 @@ def _write_gif(result, path: Path, fps: int, dpi: int = 80) -> Path:
 
 # --------------------------------------------------------------------------------------------
 
+FIGURES = {"time_histories.png": lambda data, path: plot_time_histories(data, path),
+           "scene.png": lambda data, path: plot_scene(data, path),
+           "animation.gif": lambda data, path: _write_gif(data, path, 20)}
+"""What writes each of :data:`planner.plots.plan_data.FIGURE_FILES`."""
+
+
+def write_figure(data: PlanFigureData, out_dir: Path | str, name: str) -> Path:
+    """Write the figure ``name`` (one of :data:`planner.plots.plan_data.FIGURE_FILES`) into ``out_dir``."""
+    return FIGURES[name](data, Path(out_dir) / name)
+
+
 def write_plots(result, out_dir: Path | str, animate: bool = False) -> list[Path]:
     """Write ``scene.png``, ``time_histories.png`` (and ``animation.gif``) into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = [plot_scene(result, out / "scene.png"), plot_time_histories(result, out / "time_histories.png")]
+    data = plan_figure_data(result)
+    written = [plot_scene(data, out / "scene.png"), plot_time_histories(data, out / "time_histories.png")]
     if animate:
-        written.append(_write_gif(result, out / "animation.gif", 20))
+        written.append(_write_gif(data, out / "animation.gif", 20))
     return written

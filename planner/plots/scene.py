@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 __all__ = ["rectangle", "draw_environment", "circle", "scene_box", "scene_figure", "apply_box", "new_figure",
-           "OBSTACLE", "MARGIN", "GOAL"]
+           "margins_in_inches", "SCENE_MARGINS", "OBSTACLE", "MARGIN", "GOAL"]
 
 OBSTACLE, MARGIN, GOAL = "#8c8c8c", "#4d4d4d", "#2ca02c"
 
@@ -66,13 +66,35 @@ def scene_box(result, points: np.ndarray, extra: list[np.ndarray]) -> tuple[np.n
     return lo - pad, hi + pad
 
 
+SCENE_MARGINS = (0.8, 0.2, 0.55, 0.7)
+"""Left, right, bottom and top margins (inches) around a scene's axes: tick labels and axis label
+on the left and below, a two-line title above.  :func:`scene_figure` adds them to the axes' size."""
+
+
 def scene_figure(box, axes_width: float, side: float, dpi: float = 100.0) -> Figure:
     """A figure whose axes (``axes_width`` inches wide, plus ``side`` inches on the right for a
-    legend) fit the view ``box`` at equal aspect, so equal scaling leaves no empty bands."""
+    legend) fit the view ``box`` at equal aspect, so equal scaling leaves no empty bands.  The
+    margins are fixed (:data:`SCENE_MARGINS`), not fitted: see :func:`margins_in_inches`."""
     lo, hi = box
     ratio = float((hi[1] - lo[1]) / (hi[0] - lo[0]))
     height = min(max(ratio * axes_width, 2.5), 9.0)
-    return new_figure(axes_width + side + 1.0, height + 1.4, dpi)
+    left, right, bottom, top = SCENE_MARGINS
+    fig = new_figure(axes_width + side + left + right, height + bottom + top, dpi)
+    margins_in_inches(fig, left=left, right=side + right, bottom=bottom, top=top)
+    return fig
+
+
+def margins_in_inches(fig: Figure, *, left: float, right: float, bottom: float, top: float,
+                      columns: int = 1, rows: int = 1, column_gap: float = 0.0, row_gap: float = 0.0) -> None:
+    """Place the subplots of ``fig`` with margins and gaps given in inches.
+
+    Used instead of ``tight_layout``, which measures every tick label and legend to find the
+    same margins and costs more than drawing the figure (0.3 s of the time histories' 0.7 s)."""
+    width, height = fig.get_size_inches()
+    axes_width = (width - left - right - (columns - 1) * column_gap) / columns
+    axes_height = (height - bottom - top - (rows - 1) * row_gap) / rows
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, wspace=column_gap / axes_width, hspace=row_gap / axes_height)
 
 
 def apply_box(ax, box) -> None:

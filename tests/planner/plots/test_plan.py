@@ -19,6 +19,7 @@ from planner.kinematics import TipErrors
 from planner.model import load_model
 from planner.path.timing import time_parametrise
 from planner.plots import plan as plots
+from planner.plots.plan_data import FIGURE_FILES, figure_names, plan_figure_data
 from planner.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -121,3 +122,34 @@ def test_write_plots_animation_wiring(result, tmp_path, monkeypatch):
     out = plots.write_plots(result, tmp_path, animate=True)
     assert [p.name for p in out] == ["scene.png", "time_histories.png", "animation.gif"]
     assert calls == [("animation.gif", 20)]
+
+
+@pytest.mark.parametrize("draw", [plots.draw_scene, plots.draw_time_histories])
+def test_the_fixed_margins_keep_every_label_inside_the_figure_and_off_the_other_axes(result, draw):
+    """What tight_layout guaranteed, for the margins now given in inches: every axes' labels,
+    tick labels, title and legend lie inside the figure, and none reaches into another axes."""
+    fig = draw(result)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    page = fig.bbox
+    axes = fig.axes
+    for ax in axes:
+        box = ax.get_tightbbox(renderer)
+        assert page.x0 - 0.5 <= box.x0 and box.x1 <= page.x1 + 0.5, (ax.get_title(), box, page)
+        assert page.y0 - 0.5 <= box.y0 and box.y1 <= page.y1 + 0.5, (ax.get_title(), box, page)
+        for other in axes:
+            if other is not ax:
+                assert not box.overlaps(other.get_window_extent(renderer)), (ax.get_title(), other.get_title())
+    if fig._suptitle is not None:
+        title = fig._suptitle.get_window_extent(renderer)
+        assert title.y1 <= page.y1 and all(not title.overlaps(ax.get_tightbbox(renderer)) for ax in axes)
+
+
+def test_write_figure_writes_each_figure_file_by_name(result, tmp_path):
+    assert tuple(plots.FIGURES) == FIGURE_FILES
+    assert figure_names(animate=False) == ["time_histories.png", "scene.png"]
+    assert figure_names(animate=True) == [*FIGURE_FILES]
+    data = plan_figure_data(result)
+    for name in figure_names(animate=False):
+        assert plots.write_figure(data, tmp_path, name) == tmp_path / name
+        _check_image(tmp_path / name, "PNG")

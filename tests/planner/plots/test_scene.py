@@ -18,9 +18,11 @@ from planner.plots.scene import (
     GOAL,
     MARGIN,
     OBSTACLE,
+    SCENE_MARGINS,
     apply_box,
     circle,
     draw_environment,
+    margins_in_inches,
     new_figure,
     rectangle,
     scene_box,
@@ -113,14 +115,33 @@ def test_the_view_box_holds_everything_drawn(scenario_b):
 
 def test_scene_figures_fit_the_box_and_apply_box_sets_the_view():
     # A 2 m x 1 m view in axes 6 in wide: 3 in high, plus the side panel and the label margins.
+    left, right, bottom, top = SCENE_MARGINS
     fig = scene_figure((np.zeros(2), np.array([2.0, 1.0])), 6.0, 2.0)
-    assert tuple(fig.get_size_inches()) == pytest.approx((6.0 + 2.0 + 1.0, 3.0 + 1.4))
+    assert tuple(fig.get_size_inches()) == pytest.approx((6.0 + 2.0 + left + right, 3.0 + bottom + top))
     tall = scene_figure((np.zeros(2), np.array([1.0, 10.0])), 6.0, 0.0)
     flat = scene_figure((np.zeros(2), np.array([10.0, 0.1])), 6.0, 0.0)
-    assert tall.get_size_inches()[1] == pytest.approx(9.0 + 1.4) and flat.get_size_inches()[1] == pytest.approx(3.9)
+    assert tall.get_size_inches()[1] == pytest.approx(9.0 + bottom + top)
+    assert flat.get_size_inches()[1] == pytest.approx(2.5 + bottom + top)
     ax = fig.add_subplot()
+    # The axes are the 6 in x 3 in the view asked for, at the margins (left, bottom).
+    x0, y0, w, h = ax.get_position().bounds
+    width, height = fig.get_size_inches()
+    assert (x0 * width, y0 * height, w * width, h * height) == pytest.approx((left, bottom, 6.0, 3.0))
     apply_box(ax, (np.array([-1.0, 0.5]), np.array([2.0, 1.5])))
     assert ax.get_xlim() == (-1.0, 2.0) and ax.get_ylim() == (0.5, 1.5) and ax.get_aspect() == 1.0
+
+
+def test_margins_in_inches_places_a_grid_of_axes_with_the_gaps_given():
+    fig = new_figure(10.0, 8.0)
+    axes = fig.subplots(2, 3)
+    margins_in_inches(fig, left=1.0, right=0.5, bottom=0.6, top=0.4, columns=3, rows=2, column_gap=0.75,
+                      row_gap=1.0)
+    boxes = np.array([[a.get_position().x0 * 10.0, a.get_position().y0 * 8.0, a.get_position().width * 10.0,
+                       a.get_position().height * 8.0] for a in axes.flat])
+    # Three columns of (10 - 1.5 - 1.5) / 3 in and two rows of (8 - 1.0 - 1.0) / 2 in.
+    assert boxes[:, 2] == pytest.approx(np.full(6, 7.0 / 3)) and boxes[:, 3] == pytest.approx(np.full(6, 3.0))
+    assert boxes[:3, 0] == pytest.approx([1.0, 1.0 + 7.0 / 3 + 0.75, 1.0 + 2 * (7.0 / 3 + 0.75)])
+    assert boxes[3:, 1] == pytest.approx(np.full(3, 0.6)) and boxes[:3, 1] == pytest.approx(np.full(3, 4.6))
 
 
 def test_new_figure_is_an_agg_figure_that_saves_a_png_of_its_size(tmp_path):
