@@ -3,12 +3,14 @@ runs: Scenario A)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 from pathlib import Path
 
 from ..io.paths import REPOSITORY, display_path
 from ..io.plan_result import default_plan_folder, result_kind, write_plan_result
 from ..io.results_folder import PLAN_RESULT, ResultFolder
+from ..plots.background import PlotWorkers
 from ..registry import planner_names
 from ..report import PlanReport, PlanStatus
 from ..scenario import apply_overrides, load_scenario, setting_help, with_settings
@@ -116,10 +118,6 @@ def run_plan(args) -> int:
     """
     scenario = load_any_scenario(args.scenario)
     spatial = scenario.kind == "spatial"
-    if spatial:
-        from ..spatial.pipeline import plan_spatial as plan
-    else:
-        from ..pipeline import plan  # imported here: the planner only for the commands that plan
     base = scenario.settings
     if args.set:
         scenario = apply_overrides(scenario, args.set)
@@ -129,12 +127,29 @@ def run_plan(args) -> int:
     smooth, refine = not args.no_smooth, not args.no_refine
     out = Path(args.out) if args.out else default_plan_folder(scenario, smooth=smooth, refine=refine, base=base)
     folder = ResultFolder.claim(out, result_kind(scenario))     # before planning: a bad --out costs nothing
-    result = plan(scenario, smooth=smooth, refine=refine, progress=True)
-    for line in (spatial_summary_lines if spatial else summary_lines)(result.report):
-        print(line)
-    write_plan_result(result, folder, plots=not args.no_plots, animate=args.animate)
+    with _plot_workers(plots=not args.no_plots and not spatial) as workers:
+        if spatial:
+            from ..spatial.pipeline import plan_spatial as plan
+        else:
+            from ..pipeline import plan  # imported here: the planner only for the commands that plan
+        result = plan(scenario, smooth=smooth, refine=refine, progress=True)
+        for line in (spatial_summary_lines if spatial else summary_lines)(result.report):
+            print(line)
+        write_plan_result(result, folder, plots=not args.no_plots, animate=args.animate, plot_workers=workers)
     print(f"  results in {display_path(folder.path)}")
     return exit_code(result.report)
+
+
+@contextlib.contextmanager
+def _plot_workers(plots: bool):
+    """Workers that import matplotlib while the plan runs and draw its figures (None: the
+    figures, if any, are drawn in this process); stopped when the block ends."""
+    workers = PlotWorkers.start() if plots else None
+    if workers is None:
+        yield None
+        return
+    with workers:
+        yield workers
 
 
 def run_demo(args) -> int:
@@ -150,16 +165,17 @@ def run_demo(args) -> int:
     int
         The exit code (0 proper, 3 no proper trajectory).
     """
-    from ..pipeline import plan
-
     scenario_file = REPOSITORY / "params/scenarios/scenario_a.toml"
     iterations = 10000
     print(f"planning {display_path(scenario_file)} with BiRRT PVM, {iterations} iterations, seed {args.seed}")
     scenario = with_settings(load_scenario(scenario_file), {"iterations": iterations, "seed": args.seed}, "demo")
     folder = ResultFolder.claim(default_plan_folder(scenario), PLAN_RESULT)
-    result = plan(scenario, progress=True)
-    for line in summary_lines(result.report):
-        print(line)
-    write_plan_result(result, folder)
+    with _plot_workers(plots=True) as workers:
+        from ..pipeline import plan
+
+        result = plan(scenario, progress=True)
+        for line in summary_lines(result.report):
+            print(line)
+        write_plan_result(result, folder, plot_workers=workers)
     print(f"  results and plots in {display_path(folder.path)}/")
     return exit_code(result.report)

@@ -6,6 +6,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..plots.plan_data import figure_names
 from .jsonable import dumps
 from .paths import display_path, results_root
 from .results_folder import PLAN_RESULT, SPATIAL_PLAN_RESULT, ResultFolder
@@ -30,7 +31,8 @@ def default_plan_folder(scenario, *, smooth: bool = True, refine: bool = True, b
     return results_root() / name
 
 
-def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = True, animate: bool = False) -> Path:
+def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = True, animate: bool = False,
+                      plot_workers=None) -> Path:
     """Write ``result`` (a :class:`planner.pipeline.PlanResult`) into ``out``.
 
     Parameters
@@ -42,6 +44,9 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
         complete); anything else raises :class:`planner.io.results_folder.OutputFolderError`.
     plots, animate : bool
         Also write the scene and time-history plots, and the GIF animation.
+    plot_workers : planner.plots.background.PlotWorkers, optional
+        Workers that draw a planar plan's figures while this writes the report and the
+        trajectory (default: drawn here, after them).
 
     Returns
     -------
@@ -52,15 +57,25 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
     folder = out if isinstance(out, ResultFolder) else ResultFolder.claim(out, result_kind(result))
     report = result.report.as_dict()
     report["scenario_file"] = display_path(report["scenario_file"])
+    parallel = plots and not spatial and plot_workers is not None
     with folder.writing() as tmp:
-        (tmp / "report.json").write_text(dumps(report))
-        (write_spatial_csv if spatial else write_csv)(result.trajectory, tmp / "trajectory.csv")
-        if plots and spatial:
-            from ..plots.spatial import write_spatial_plots  # matplotlib only when plots are written
-            write_spatial_plots(result, tmp, animate=animate)
-        elif plots:
-            from ..plots.plan import write_plots
-            write_plots(result, tmp, animate=animate)
+        try:
+            if parallel:
+                plot_workers.submit(result, tmp, figure_names(animate))
+            (tmp / "report.json").write_text(dumps(report))
+            (write_spatial_csv if spatial else write_csv)(result.trajectory, tmp / "trajectory.csv")
+            if parallel:
+                plot_workers.wait()
+            elif plots and spatial:
+                from ..plots.spatial import write_spatial_plots  # matplotlib only when plots are written
+                write_spatial_plots(result, tmp, animate=animate)
+            elif plots:
+                from ..plots.plan import write_plots
+                write_plots(result, tmp, animate=animate)
+        except BaseException:
+            if parallel:
+                plot_workers.close()        # no worker may still write once the temporary folder goes
+            raise
     return folder.path
 
 

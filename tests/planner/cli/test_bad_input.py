@@ -125,13 +125,15 @@ def _every_error():
     from planner.io.results_folder import OutputFolderError
     from planner.io.trajectory_csv import TrajectoryFileError
     from planner.parallel import JobFailed
+    from planner.plots.background import PlotWorkerError
     from planner.resources import ResourceError
     return [SpecError("f.toml", "planner.dt", "a positive value"), UserError("--x: bad"),
             NoPEPError("f.toml", "goal.tip_position", "reachable", "unreachable"),
             TrajectoryFileError("t.csv", "line 3", "finite numbers"), ResourceError("f.toml", "planner.x", "at most 1"),
             InvalidStartError("f.toml", "start.joints_deg", "a collision-free start"),
             OutputFolderError("--out", "/x", "a new folder"), JobFailed(("job", 1), "Traceback ..."),
-            CampaignError("a grid"), BuildError("a build"), FolderInUse("a folder")]
+            CampaignError("a grid"), BuildError("a build"), FolderInUse("a folder"),
+            PlotWorkerError("Traceback ...")]
 
 
 def test_every_error_type_pickles():

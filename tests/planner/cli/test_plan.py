@@ -6,8 +6,10 @@ import csv
 import json
 import math
 import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -152,4 +154,42 @@ def test_unknown_setting_exits_2(tmp_path):
     # A known key with a wrong value is bad input too.
     proc = spacerrt(SCENARIO_A, "--set", "dt=-1", "--out", out, "--no-plots")
     assert proc.returncode == 2 and "dt" in proc.stderr
+    assert_no_output(out)
+
+
+_PLAN_THEN_LIST_CHILDREN = """
+import multiprocessing, sys
+from planner.cli.main import main
+code = main(sys.argv[1:])
+print("children", len(multiprocessing.active_children()))
+sys.exit(code)
+"""
+
+
+def test_plots_are_drawn_by_workers_that_are_gone_when_the_command_ends(tmp_path):
+    out = tmp_path / "plotted"
+    proc = subprocess.run([sys.executable, "-c", _PLAN_THEN_LIST_CHILDREN, "plan", str(SCENARIO_A), "--iterations",
+                           "300", "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode in (0, 3), proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["report.json", "scene.png", "time_histories.png",
+                                                     "trajectory.csv"]
+    assert all((out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in ("scene.png", "time_histories.png"))
+    assert proc.stdout.splitlines()[-1] == "children 0"
+
+
+def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path):
+    out = tmp_path / "stopped"
+    proc = subprocess.Popen([sys.executable, "-c", _PLAN_THEN_LIST_CHILDREN, "plan", str(SCENARIO_A), "--iterations",
+                             "400000", "--seed", "2", "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)     # imported, the workers forked, the search under way (it takes about 5 s)
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert stdout.splitlines()[-1] == "children 0"
     assert_no_output(out)
