@@ -7,7 +7,6 @@ point is re-indexed O(log N) times.  Nothing is rebuilt on every insertion.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["NeighbourForest"]
 
@@ -18,7 +17,7 @@ class NeighbourForest:
         self.points = np.empty((capacity, dim))
         self.count = 0
         self.buffer_size = buffer_size
-        self._trees: list[tuple[cKDTree, int, int]] = []    # (tree, first index, size)
+        self._trees: list[tuple[object, int, int]] = []     # (cKDTree, first index, size)
         self._buffer_start = 0
 
     def __len__(self) -> int:
@@ -40,6 +39,8 @@ class NeighbourForest:
         return idx
 
     def _flush(self, end: int) -> None:
+        from scipy.spatial import cKDTree  # here: the compiled search keeps its own trees, and
+        # importing SciPy's spatial package costs 0.2 s of every command that imports the search
         start, size = self._buffer_start, end - self._buffer_start
         # Merge with trailing trees no larger than the new block (binary-counter merging).
         while self._trees and self._trees[-1][2] <= size:
