@@ -1,6 +1,7 @@
 """planner.cli.main: the parser's commands, and main()'s contract with the shell: each kind of error
 becomes its exit code and one line on stderr, SIGTERM takes Ctrl-C's path (exit 130) while a command
-runs and the previous handler is back afterwards, and a closed pipe ends quietly."""
+runs and the previous handler is back afterwards, and a closed pipe ends quietly; a command imports
+only the heavy libraries it uses."""
 from __future__ import annotations
 
 import argparse
@@ -8,8 +9,11 @@ import importlib
 import io
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -120,3 +124,30 @@ def test_a_closed_pipe_exits_1_quietly(monkeypatch):
     monkeypatch.setattr("sys.stderr", stderr)
     assert run_with(monkeypatch, raising(BrokenPipeError())) == 1
     assert stderr.closed                 # nothing more is written, not even at interpreter exit
+
+
+
+_HEAVY = ("scipy.spatial", "scipy.interpolate", "matplotlib", "casadi", "sympy", "dask", "ompl")
+_IMPORTED_AFTER = """
+import sys
+from planner.cli.main import main
+if sys.argv[1:]:
+    main(sys.argv[1:])
+print(sorted(m for m in {heavy!r} if m in sys.modules))
+"""
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.parametrize("plan_options, expected", [
+    (None, []),                                                               # the command line itself
+    (["--no-refine", "--no-plots"], ["scipy.interpolate", "scipy.spatial"]),  # the planner needs SciPy only
+    ([], ["casadi", "scipy.interpolate", "scipy.spatial"]),   # the refinement adds CasADi; the plots are drawn
+])                                                            # by the workers: no matplotlib in the command
+def test_a_command_imports_only_what_it_uses(plan_options, expected, tmp_path):
+    command = [] if plan_options is None else [
+        "plan", str(ROOT / "params/scenarios/scenario_a.toml"), "--iterations", "300", "--seed", "2",
+        "--out", str(tmp_path / "out"), *plan_options]
+    proc = subprocess.run([sys.executable, "-c", _IMPORTED_AFTER.format(heavy=_HEAVY), *command], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == repr(expected)
