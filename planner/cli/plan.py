@@ -10,7 +10,7 @@ from pathlib import Path
 from ..io.paths import REPOSITORY, display_path
 from ..io.plan_result import default_plan_folder, result_kind, write_plan_result
 from ..io.results_folder import PLAN_RESULT, ResultFolder
-from ..plots.background import PlotWorkers
+from ..plots.background import PlotWorker
 from ..registry import planner_names
 from ..report import PlanReport, PlanStatus
 from ..scenario import apply_overrides, load_scenario, setting_help, with_settings
@@ -127,7 +127,7 @@ def run_plan(args) -> int:
     smooth, refine = not args.no_smooth, not args.no_refine
     out = Path(args.out) if args.out else default_plan_folder(scenario, smooth=smooth, refine=refine, base=base)
     folder = ResultFolder.claim(out, result_kind(scenario))     # before planning: a bad --out costs nothing
-    with _plot_workers(plots=not args.no_plots and not spatial) as workers:
+    with _plot_worker(plots=not args.no_plots and not spatial) as worker:
         if spatial:
             from ..spatial.pipeline import plan_spatial as plan
         else:
@@ -135,21 +135,21 @@ def run_plan(args) -> int:
         result = plan(scenario, smooth=smooth, refine=refine, progress=True)
         for line in (spatial_summary_lines if spatial else summary_lines)(result.report):
             print(line)
-        write_plan_result(result, folder, plots=not args.no_plots, animate=args.animate, plot_workers=workers)
+        write_plan_result(result, folder, plots=not args.no_plots, animate=args.animate, plot_worker=worker)
     print(f"  results in {display_path(folder.path)}")
     return exit_code(result.report)
 
 
 @contextlib.contextmanager
-def _plot_workers(plots: bool):
-    """Workers that import matplotlib while the plan runs and draw its figures (None: the
+def _plot_worker(plots: bool):
+    """A worker that imports matplotlib while the plan runs and draws its figures (None: the
     figures, if any, are drawn in this process); stopped when the block ends."""
-    workers = PlotWorkers.start() if plots else None
-    if workers is None:
+    worker = PlotWorker.start() if plots else None
+    if worker is None:
         yield None
         return
-    with workers:
-        yield workers
+    with worker:
+        yield worker
 
 
 def run_demo(args) -> int:
@@ -170,12 +170,12 @@ def run_demo(args) -> int:
     print(f"planning {display_path(scenario_file)} with BiRRT PVM, {iterations} iterations, seed {args.seed}")
     scenario = with_settings(load_scenario(scenario_file), {"iterations": iterations, "seed": args.seed}, "demo")
     folder = ResultFolder.claim(default_plan_folder(scenario), PLAN_RESULT)
-    with _plot_workers(plots=True) as workers:
+    with _plot_worker(plots=True) as worker:
         from ..pipeline import plan
 
         result = plan(scenario, progress=True)
         for line in summary_lines(result.report):
             print(line)
-        write_plan_result(result, folder, plot_workers=workers)
+        write_plan_result(result, folder, plot_worker=worker)
     print(f"  results and plots in {display_path(folder.path)}/")
     return exit_code(result.report)

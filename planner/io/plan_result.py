@@ -32,7 +32,7 @@ def default_plan_folder(scenario, *, smooth: bool = True, refine: bool = True, b
 
 
 def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = True, animate: bool = False,
-                      plot_workers=None) -> Path:
+                      plot_worker=None) -> Path:
     """Write ``result`` (a :class:`planner.pipeline.PlanResult`) into ``out``.
 
     Parameters
@@ -44,8 +44,8 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
         complete); anything else raises :class:`planner.io.results_folder.OutputFolderError`.
     plots, animate : bool
         Also write the scene and time-history plots, and the GIF animation.
-    plot_workers : planner.plots.background.PlotWorkers, optional
-        Workers that draw a planar plan's figures while this writes the report and the
+    plot_worker : planner.plots.background.PlotWorker, optional
+        A worker that draws a planar plan's figures while this writes the report and the
         trajectory (default: drawn here, after them).
 
     Returns
@@ -57,15 +57,15 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
     folder = out if isinstance(out, ResultFolder) else ResultFolder.claim(out, result_kind(result))
     report = result.report.as_dict()
     report["scenario_file"] = display_path(report["scenario_file"])
-    parallel = plots and not spatial and plot_workers is not None
+    parallel = plots and not spatial and plot_worker is not None
     with folder.writing() as tmp:
         try:
             if parallel:
-                plot_workers.submit(result, tmp, figure_names(animate))
+                plot_worker.submit(result, tmp, figure_names(animate))
             (tmp / "report.json").write_text(dumps(report))
             (write_spatial_csv if spatial else write_csv)(result.trajectory, tmp / "trajectory.csv")
             if parallel:
-                plot_workers.wait()
+                plot_worker.wait()
             elif plots and spatial:
                 from ..plots.spatial import write_spatial_plots  # matplotlib only when plots are written
                 write_spatial_plots(result, tmp, animate=animate)
@@ -74,7 +74,7 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
                 write_plots(result, tmp, animate=animate)
         except BaseException:
             if parallel:
-                plot_workers.close()        # no worker may still write once the temporary folder goes
+                plot_worker.close()         # nothing may still write once the temporary folder goes
             raise
     return folder.path
 

@@ -116,8 +116,8 @@ def test_a_spatial_result_gets_the_spatial_trajectory_layout(tmp_path):
     assert json.loads((out / "report.json").read_text())["scenario_file"] == "/elsewhere/s.toml"   # outside: absolute
 
 
-class _Workers:
-    """Stands in for planner.plots.background.PlotWorkers: records the calls; ``fail`` makes wait raise."""
+class _Worker:
+    """Stands in for planner.plots.background.PlotWorker: records the calls; ``fail`` makes wait raise."""
 
     def __init__(self, fail=None):
         self.calls, self.fail = [], fail
@@ -135,24 +135,24 @@ class _Workers:
         self.calls.append(("close",))
 
 
-def test_plot_workers_get_the_temporary_folder_before_the_report_and_are_waited_for(tmp_path):
-    workers = _Workers()
-    out = write_plan_result(planar_result(), tmp_path / "plan", plots=True, animate=True, plot_workers=workers)
-    (submit, folder, names, present), wait = workers.calls
+def test_the_plot_worker_gets_the_temporary_folder_before_the_report_and_is_waited_for(tmp_path):
+    worker = _Worker()
+    out = write_plan_result(planar_result(), tmp_path / "plan", plots=True, animate=True, plot_worker=worker)
+    (submit, folder, names, present), wait = worker.calls
     assert submit == "submit" and folder != "plan" and present == [] and wait == ("wait",)
     assert names == ["time_histories.png", "scene.png", "animation.gif"]
     assert sorted(p.name for p in out.iterdir()) == ["report.json", "trajectory.csv"]   # the fake drew nothing
 
 
 def test_a_failed_plot_worker_leaves_no_result_folder_and_is_closed_first(tmp_path):
-    workers = _Workers(fail=RuntimeError("the plot failed"))
+    worker = _Worker(fail=RuntimeError("the plot failed"))
     with pytest.raises(RuntimeError, match="the plot failed"):
-        write_plan_result(planar_result(), tmp_path / "plan", plots=True, plot_workers=workers)
-    assert [c[0] for c in workers.calls] == ["submit", "wait", "close"]
+        write_plan_result(planar_result(), tmp_path / "plan", plots=True, plot_worker=worker)
+    assert [c[0] for c in worker.calls] == ["submit", "wait", "close"]
     assert list(tmp_path.iterdir()) == []
 
 
-def test_plot_workers_are_not_used_without_plots(tmp_path):
-    workers = _Workers()
-    write_plan_result(planar_result(), tmp_path / "plan", plots=False, plot_workers=workers)
-    assert workers.calls == []
+def test_the_plot_worker_is_not_used_without_plots(tmp_path):
+    worker = _Worker()
+    write_plan_result(planar_result(), tmp_path / "plan", plots=False, plot_worker=worker)
+    assert worker.calls == []
