@@ -35,7 +35,10 @@ class PlotWorkerError(RuntimeError):
 
 def _serve(conn) -> None:
     """The worker: import the figure code, wait for one job, draw it with its helpers, answer."""
-    os.setpgid(0, 0)        # a process group of its own, which its helpers join: stopped as one
+    try:
+        os.setpgid(0, 0)    # a process group of its own, which its helpers join: stopped as one
+    except OSError:         # not allowed here: stopping then kills the worker alone (PlotWorker._kill)
+        pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is the command's to handle: it closes us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     from . import plan as figures  # the import this worker exists to do early
