@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from modelgen.spec import SpecError
 
@@ -26,6 +25,7 @@ from .path.delivery import Candidate, Delivery, deliver, max_torque_fraction
 from .path.postprocess import SmoothedPath, round_path_corners, smooth_stage
 from .path.timing import Trajectory
 from .path.verify import judge, simulate_full
+from .progress import ProgressBar
 from .refine import refine_path
 from .report import (
     ConnectionInfo,
@@ -304,4 +304,4 @@ def _search_info(found: _Search) -> SearchInfo:
 
 
 def _progress_bar(total: int, name: str, planner: str):
-    return tqdm(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)
+    return ProgressBar(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)

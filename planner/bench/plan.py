@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from modelgen.settings import LANES
 
@@ -33,6 +32,7 @@ from ..io.plan_result import write_plan_result
 from ..model import load_model
 from ..parallel import run_jobs
 from ..pipeline import STAGES, plan
+from ..progress import ProgressBar
 from ..resources import check_plan_resources
 from ..scenario import apply_overrides, load_scenario, with_settings
 from ..search.extend import PVMExtender, PVMLaneExtender
@@ -129,7 +129,7 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
     jobs = [(str(scenario), iterations, s, planner, smooth, list(overrides), bool(plots))
             for s in range(first_seed, first_seed + seeds)]
     rows = []
-    bar = tqdm(total=len(jobs), desc="bench-plan", disable=None, leave=False)
+    bar = ProgressBar(total=len(jobs), desc="bench-plan", disable=None, leave=False)
 
     def finished(job, row):
         rows.append(row)

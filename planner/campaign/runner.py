@@ -27,13 +27,12 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from tqdm import tqdm
-
 from .. import registry
 from ..io.atomic import TMP_SUFFIX, write_json_atomic
 from ..io.paths import display_path
 from ..parallel import run_jobs
 from ..pipeline import plan
+from ..progress import ProgressBar
 from ..scenario import PlannerSettings, Scenario
 from ..spatial.pipeline import plan_spatial
 from ..worker_models import RobotFile, model_for
@@ -217,7 +216,7 @@ def _execute(config: CampaignConfig, scenarios: dict, todo: list[RunSpec], out: 
     robot_files = tuple(RobotFile.read(path) for path in sorted(robots))
     for robot in robot_files:      # loaded here first: a stale model is rebuilt once, before any worker starts
         model_for(robot)
-    bar = tqdm(total=len(todo), desc="bench", unit="run", disable=None if progress else True, dynamic_ncols=True,
+    bar = ProgressBar(total=len(todo), desc="bench", unit="run", disable=None if progress else True, dynamic_ncols=True,
                file=sys.stderr)
     note = bar.write if progress else log
     label = backend.label if backend is not None else "process pool"

@@ -140,16 +140,10 @@ def run_plan(args) -> int:
     return exit_code(result.report)
 
 
-@contextlib.contextmanager
 def _plot_worker(plots: bool):
-    """A worker that imports matplotlib while the plan runs and draws its figures (None: the
-    figures, if any, are drawn in this process); stopped when the block ends."""
-    worker = PlotWorker.start() if plots else None
-    if worker is None:
-        yield None
-        return
-    with worker:
-        yield worker
+    """A worker that imports matplotlib while the plan runs and draws its figures, as a context
+    that stops it (a context of None where the figures, if any, are drawn in this process)."""
+    return (PlotWorker.start() if plots else None) or contextlib.nullcontext()
 
 
 def run_demo(args) -> int:

@@ -5,13 +5,15 @@ second; ``spacerrt plan`` starts this worker before it plans, so that it imports
 the plan runs; once the plan is done it forks a helper of its own (matplotlib already imported)
 and the two draw the figures side by side while the command writes the report and the
 trajectory.  One worker importing rather than two leaves the command's plan a core of its own.
-The worker is forked: it inherits the imported planner and NumPy and starts in milliseconds.
-Where forking is not possible or not safe (no ``fork`` start method, or threads already running)
-:meth:`PlotWorker.start` returns None and the caller draws the figures itself.
+The worker is forked: it inherits NumPy and the command line's modules and starts in
+milliseconds.  Where that is not possible or not worth it (no ``fork`` start method, a single
+core, or another thread running, which makes forking unsafe) :meth:`PlotWorker.start` returns
+None and the caller draws the figures itself.
 
 The worker draws only into the folder it is given (the result folder's temporary one), reports
 every path written, and sends back any exception; the caller raises it, so a failed plot leaves
-no partial result folder behind.
+no partial result folder behind.  The worker leads a process group of its own, which its helper
+joins, so that both are stopped at once; without a group it draws everything itself.
 """
 from __future__ import annotations
 
@@ -27,52 +29,76 @@ from .plan_data import plan_figure_data
 
 __all__ = ["PlotWorker", "PlotWorkerError"]
 
+_STOPS = {signal.SIGINT, signal.SIGTERM}   # blocked across the fork: the worker sets its own handlers first
+
 
 class PlotWorkerError(RuntimeError):
     """The worker failed without an exception that could be sent back (it or a helper was
     killed, or its exception does not pickle); the message has the traceback or exit status."""
 
 
-def _serve(conn) -> None:
-    """The worker: import the figure code, wait for one job, draw it with its helpers, answer."""
-    try:
-        os.setpgid(0, 0)    # a process group of its own, which its helpers join: stopped as one
-    except OSError:         # not allowed here: stopping then kills the worker alone (PlotWorker._kill)
-        pass
+def _serve(conn, command_end) -> None:
+    """The worker: import the figure code, wait for one job, draw it with its helper, answer."""
+    command_end.close()      # the command's end, held here too, would hide the command's exit from recv
+    leads = _lead_own_group()
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is the command's to handle: it closes us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    from . import plan as figures  # the import this worker exists to do early
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPS)
+    try:
+        from . import plan as figures  # the import this worker exists to do early
+    except BaseException as exc:                      # noqa: BLE001 - answered when the figures arrive
+        figures, failure = None, _failure(exc)
     try:
         job = conn.recv()
-    except EOFError:                                  # the command ended without plots
+    except EOFError:                                  # the command ended
         return
     if job is None:
         return
+    if figures is None:
+        conn.send(failure)
+        return
     data, folder, shares = job
-    helpers = [_fork_helper(figures, data, folder, share) for share in shares[1:]]
+    if not leads:              # a helper could not be stopped with this worker: draw everything here
+        shares = [[name for share in shares for name in share]]
+    helpers = [_fork_helper(figures, data, folder, share, conn) for share in shares[1:]]
     answers = [_draw(figures, data, folder, shares[0])] + [_collect(*helper) for helper in helpers]
     failures = [a for a in answers if a[0] != "ok"]
     conn.send(failures[0] if failures else ("ok", [path for a in answers for path in a[1]]))
 
 
+def _lead_own_group() -> bool:
+    """Make this process the leader of a new process group; whether it is one."""
+    try:
+        os.setpgid(0, 0)
+    except OSError:
+        pass
+    return os.getpgid(0) == os.getpid()
+
+
+def _failure(exc: BaseException):
+    """("error", the exception pickled or None, the traceback) of the exception being handled."""
+    text = traceback.format_exc()
+    try:
+        return ("error", pickle.dumps(exc), text)
+    except Exception:                                 # noqa: BLE001 - an exception that does not pickle
+        return ("error", None, text)
+
+
 def _draw(figures, data, folder: Path, names: list[str]):
-    """("ok", paths) or ("error", pickled exception or None, traceback)."""
+    """("ok", paths) or :func:`_failure`'s answer."""
     try:
         return ("ok", [figures.write_figure(data, folder, name) for name in names])
     except BaseException as exc:                      # noqa: BLE001 - every failure goes back to the caller
-        text = traceback.format_exc()
-        try:
-            return ("error", pickle.dumps(exc), text)
-        except Exception:                             # noqa: BLE001 - an exception that does not pickle
-            return ("error", None, text)
+        return _failure(exc)
 
 
-def _fork_helper(figures, data, folder: Path, names: list[str]):
+def _fork_helper(figures, data, folder: Path, names: list[str], worker_conn):
     """A child of the worker drawing ``names``: (its pid, the end its answer arrives on)."""
     answer, send = multiprocessing.Pipe(duplex=False)
     pid = os.fork()
     if pid == 0:                                      # the helper: draw, answer, and leave at once
         try:
+            worker_conn.close()                       # so a dead worker's command sees its end at once
             answer.close()
             send.send(_draw(figures, data, folder, names))
         finally:
@@ -87,36 +113,57 @@ def _collect(pid: int, answer):
         result = answer.recv()
     except (EOFError, OSError):                       # it died without answering
         result = None
+    answer.close()
     _, status = os.waitpid(pid, 0)
     if result is None:
         result = ("error", None, f"a plotting helper ended with wait status {status}")
     return result
 
 
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:                            # not on Linux
+        return os.cpu_count() or 1
+
+
 class PlotWorker:
     """The plot worker of one command: it draws one plan's figures once, in up to ``parallel``
-    processes (itself, and helpers it forks when the figures arrive).
+    processes (itself, and a helper it forks when the figures arrive).
 
-    Use as a context manager: leaving it stops the worker (and its helpers) if still drawing.  The
-    worker leads a process group of its own, so the terminal's Ctrl-C does not reach it."""
+    Use as a context manager: leaving it before the figures are drawn kills the worker and its
+    helper at once (they have written nothing the command keeps).  The worker leads a process
+    group of its own, so the terminal's Ctrl-C does not reach it."""
 
     def __init__(self, process: multiprocessing.Process, conn, parallel: int):
         self.process, self._conn, self.parallel = process, conn, parallel
-        self._busy = False
+        self.pid = process.pid
+        self.exitcode: int | None = None          # once closed
+        self._answered = False
 
     @classmethod
-    def start(cls, parallel: int = 2) -> "PlotWorker | None":
-        """Fork the worker, or return None where that is not possible or not safe."""
-        if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
-            return None        # forking a process with other threads running can deadlock the child
+    def start(cls, parallel: int = 2, *, refuse_beside_threads: bool = True) -> "PlotWorker | None":
+        """Fork the worker, or return None where that is not possible or not worth it.
+
+        ``refuse_beside_threads=False`` forks even with other threads running (the test suite's,
+        whose threads are idle daemons): a thread holding a lock at the fork would leave the
+        worker waiting for it."""
+        if "fork" not in multiprocessing.get_all_start_methods() or _cores() < 2:
+            return None
+        if refuse_beside_threads and threading.active_count() > 1:
+            return None
         ctx = multiprocessing.get_context("fork")
         parent_end, child_end = ctx.Pipe()
-        process = ctx.Process(target=_serve, args=(child_end,), daemon=True, name="spacerrt-plots")
-        process.start()
+        process = ctx.Process(target=_serve, args=(child_end, parent_end), daemon=True, name="spacerrt-plots")
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOPS)
+        try:
+            process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         child_end.close()
         try:
             os.setpgid(process.pid, process.pid)      # as the worker does: whichever runs first
-        except OSError:                               # it did already (or is gone): either way done
+        except OSError:                               # it did already (or may not): either way done
             pass
         return cls(process, parent_end, max(1, parallel))
 
@@ -125,41 +172,45 @@ class PlotWorker:
         of ``result``: the first ``parallel - 1`` to a process each, the rest to the last."""
         k = min(self.parallel, len(names))
         shares = [names[i:i + 1] for i in range(k - 1)] + [names[k - 1:]]
-        self._conn.send((plan_figure_data(result), Path(folder), shares))
-        self._busy = True
+        try:
+            self._conn.send((plan_figure_data(result), Path(folder), shares))
+        except OSError:                               # it died before the figures reached it
+            self.process.join()
+            raise PlotWorkerError(f"the plotting process ended (exit code {self.process.exitcode}) before "
+                                  f"the figures reached it") from None
 
     def wait(self) -> list[Path]:
         """The paths written, once every figure is drawn; re-raises the exception of a failed one."""
         try:
             answer = self._conn.recv()
-        except (EOFError, OSError):                   # it died without answering
+            self._answered = True                     # it answers only once its helper has ended
+        except (EOFError, OSError):                   # it died without answering: its helper may draw on
             self.process.join()
             answer = ("error", None, f"the plotting process ended with exit code {self.process.exitcode}")
-        self._busy = False
         if answer[0] == "ok":
             return answer[1]
-        _, exc, text = answer
-        if exc is not None:
-            raise pickle.loads(exc) from PlotWorkerError(text)
-        raise PlotWorkerError(text)
+        _, pickled, text = answer
+        try:
+            error = pickle.loads(pickled) if pickled is not None else None
+        except Exception:                             # noqa: BLE001 - pickles, but does not unpickle
+            error = None
+        if error is None:
+            raise PlotWorkerError(text)
+        raise error from PlotWorkerError(text)
 
     def close(self) -> None:
-        """Stop the worker: still drawing, it and its helpers are killed at once (their files are
-        in a temporary folder the caller removes); idle, it is told to exit."""
-        if not self._busy:
-            try:
-                self._conn.send(None)
-            except OSError:                           # it has exited already
-                pass
-            self.process.join(timeout=2.0)
-        if self.process.is_alive():                   # drawing, still importing, or stuck
+        """Stop the worker: once it has answered it is ending by itself; before that it and its
+        helper are killed at once (what they wrote is in a temporary folder the caller removes)."""
+        if not self._answered:
             self._kill()
         self.process.join()
+        self.exitcode = self.process.exitcode
         self._conn.close()
-        self._busy = False
+        self.process.close()
 
     def _kill(self) -> None:
-        """SIGKILL to the worker's process group (it and its helpers), else to the worker."""
+        """SIGKILL to the worker's process group (it and its helper; the group outlives a dead
+        worker while its helper runs), else to the worker."""
         try:
             os.killpg(self.process.pid, signal.SIGKILL)
         except OSError:

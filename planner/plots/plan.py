@@ -2,8 +2,10 @@
 (Figs. 13-14) and an optional GIF animation.
 
 Every function takes a :class:`planner.pipeline.PlanResult` (or anything with the same attributes:
-``scenario``, ``trajectory``, ``raw_path``, ``model``, ``report``) and writes one file.
-Figures are built as :mod:`planner.plots.scene` says.
+``scenario``, ``trajectory``, ``raw_path``, ``model``, ``report``), or the
+:class:`planner.plots.plan_data.PlanFigureData` taken from one; ``plot_*`` and ``animate`` write
+one file, ``draw_*`` return the figure they save.  Figures are built as :mod:`planner.plots.scene`
+says.
 """
 from __future__ import annotations
 
@@ -284,9 +286,7 @@ def _write_gif(result, path: Path, fps: int, dpi: int = 80) -> Path:
 
 # --------------------------------------------------------------------------------------------
 
-FIGURES = {"time_histories.png": lambda data, path: plot_time_histories(data, path),
-           "scene.png": lambda data, path: plot_scene(data, path),
-           "animation.gif": lambda data, path: _write_gif(data, path, 20)}
+FIGURES = {"animation.gif": animate, "time_histories.png": plot_time_histories, "scene.png": plot_scene}
 """What writes each of :data:`planner.plots.plan_data.FIGURE_FILES`."""
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 __all__ = ["PlanFigureData", "plan_figure_data", "figure_names", "FIGURE_FILES", "TRAJECTORY_FIELDS"]
 
-FIGURE_FILES = ("time_histories.png", "scene.png", "animation.gif")
+FIGURE_FILES = ("animation.gif", "time_histories.png", "scene.png")
 """A plan's figure files, slowest to draw first (the animation is written only if asked for)."""
 
 TRAJECTORY_FIELDS = ("t", "sat_angle", "q", "dq", "tip", "torque")

@@ -10,12 +10,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
 from modelgen.spec import SpecError
 
 from .. import registry
 from ..model import Model, load_model
+from ..progress import ProgressBar
 from ..report import ConnectionInfo, PlanStatus, SearchInfo, TimingInfo, from_dict
 from ..resources import check_plan_resources
 from ..scenario import with_plan_arguments
@@ -120,7 +120,7 @@ def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = 
     s = scenario.settings
     t0 = time.perf_counter()
     peps = find_spatial_peps(model, scenario, ctx.search_checker.reference, ctx.com)
-    bar = tqdm(total=s.iterations, desc=f"{scenario.name} {s.planner}", unit="it", unit_scale=True, leave=False,
+    bar = ProgressBar(total=s.iterations, desc=f"{scenario.name} {s.planner}", unit="it", unit_scale=True, leave=False,
                disable=None) if progress else None
     try:
         entry = registry.get(s.planner)

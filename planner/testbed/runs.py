@@ -7,9 +7,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
 from ..parallel import run_jobs
+from ..progress import ProgressBar
 from ..scenario_spatial import load_any_scenario
 from ..worker_models import RobotFile, model_for
 from .kinds import select_testbed
@@ -35,7 +34,7 @@ def run_simulations(scenario, planned, options: SimulationOptions, *, runs: int,
     robot = RobotFile.read(scenario.robot.path)
     jobs = [(scenario, robot, planned, options, seed, i) for i in range(1, runs + 1)]
     results = []
-    with tqdm(total=runs, desc="simulate", unit="run", disable=None if progress else True, leave=False,
+    with ProgressBar(total=runs, desc="simulate", unit="run", disable=None if progress else True, leave=False,
               file=sys.stderr) as bar:
         def finished(job, result):
             results.append(result)

@@ -120,9 +120,10 @@ class _Worker:
     """Stands in for planner.plots.background.PlotWorker: records the calls; ``fail`` makes wait raise."""
 
     def __init__(self, fail=None):
-        self.calls, self.fail = [], fail
+        self.calls, self.fail, self.folder = [], fail, None
 
     def submit(self, result, folder, names):
+        self.folder = folder
         self.calls.append(("submit", folder.name, list(names), sorted(p.name for p in folder.iterdir())))
 
     def wait(self):
@@ -132,7 +133,7 @@ class _Worker:
         return []
 
     def close(self):
-        self.calls.append(("close",))
+        self.calls.append(("close", self.folder.exists()))
 
 
 def test_the_plot_worker_gets_the_temporary_folder_before_the_report_and_is_waited_for(tmp_path):
@@ -140,7 +141,7 @@ def test_the_plot_worker_gets_the_temporary_folder_before_the_report_and_is_wait
     out = write_plan_result(planar_result(), tmp_path / "plan", plots=True, animate=True, plot_worker=worker)
     (submit, folder, names, present), wait = worker.calls
     assert submit == "submit" and folder != "plan" and present == [] and wait == ("wait",)
-    assert names == ["time_histories.png", "scene.png", "animation.gif"]
+    assert names == ["animation.gif", "time_histories.png", "scene.png"]
     assert sorted(p.name for p in out.iterdir()) == ["report.json", "trajectory.csv"]   # the fake drew nothing
 
 
@@ -149,6 +150,7 @@ def test_a_failed_plot_worker_leaves_no_result_folder_and_is_closed_first(tmp_pa
     with pytest.raises(RuntimeError, match="the plot failed"):
         write_plan_result(planar_result(), tmp_path / "plan", plots=True, plot_worker=worker)
     assert [c[0] for c in worker.calls] == ["submit", "wait", "close"]
+    assert worker.calls[-1] == ("close", True)         # closed while its temporary folder still existed
     assert list(tmp_path.iterdir()) == []
 
 

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from matplotlib.text import Text
 from PIL import Image
 
 from planner.kinematics import TipErrors
@@ -140,9 +141,9 @@ def test_the_fixed_margins_keep_every_label_inside_the_figure_and_off_the_other_
         for other in axes:
             if other is not ax:
                 assert not box.overlaps(other.get_window_extent(renderer)), (ax.get_title(), other.get_title())
-    if fig._suptitle is not None:
-        title = fig._suptitle.get_window_extent(renderer)
-        assert title.y1 <= page.y1 and all(not title.overlaps(ax.get_tightbbox(renderer)) for ax in axes)
+    for title in (t for t in fig.findobj(Text) if t.figure is fig and t.get_text() == fig.get_suptitle() != ""):
+        box = title.get_window_extent(renderer)
+        assert box.y1 <= page.y1 and all(not box.overlaps(ax.get_tightbbox(renderer)) for ax in axes)
 
 
 def test_write_figure_writes_each_figure_file_by_name(result, tmp_path):
