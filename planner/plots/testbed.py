@@ -17,7 +17,7 @@ from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.patches import Polygon
 
 from ..testbed.run import body_points
-from .scene import apply_box, draw_environment, new_figure, rectangle, scene_box
+from .scene import apply_box, draw_environment, margins_in_inches, new_figure, rectangle, scene_box
 
 __all__ = ["plot_tip_paths", "plot_tip_errors", "write_testbed_plots"]
 
@@ -41,6 +41,8 @@ def plot_tip_paths(context, planned, runs, path: Path | str, *, title: str = "",
     ratio = float((hi[1] - lo[1]) / (hi[0] - lo[0]))
     fig = new_figure(12.0, min(max(ratio * 6.4, 3.5), 9.0) + 1.6)
     ax, az = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1.0]})
+    # Margins in inches, not tight_layout (which measures every label for the same margins each time).
+    margins_in_inches(fig, left=0.8, right=0.2, bottom=0.55, top=0.45, columns=2, column_gap=0.9)
     colors = _run_colors(len(runs))
     goal = context.scenario.goal
 
@@ -83,7 +85,6 @@ def plot_tip_paths(context, planned, runs, path: Path | str, *, title: str = "",
         a.set_xlabel("x (m)")
         a.set_ylabel("y (m)")
         a.grid(True, linewidth=0.4, alpha=0.5)
-    fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     return path
 
@@ -94,6 +95,7 @@ def plot_tip_errors(context, planned, runs, path: Path | str, *, title: str = ""
     path = Path(path)
     fig = new_figure(9.0, 8.5)
     axes = fig.subplots(3, 1, sharex=True)
+    margins_in_inches(fig, left=0.85, right=0.25, bottom=0.55, top=0.8, rows=3, row_gap=0.3)
     colors = _run_colors(len(runs))
     for r, color in zip(runs, colors):
         t = r.t
@@ -109,7 +111,6 @@ def plot_tip_errors(context, planned, runs, path: Path | str, *, title: str = ""
     axes[0].set_title("executed minus planned, at the same time (dotted: end of the plan)", fontsize=10)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(title or context.scenario.name, fontsize=11)
-    fig.tight_layout()
     if len(runs) > 1:
         mappable = ScalarMappable(Normalize(0.5, len(runs) + 0.5), ListedColormap(colors))
         fig.subplots_adjust(right=0.89)

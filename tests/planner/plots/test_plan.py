@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from matplotlib.text import Text
+from figure_layout import assert_labels_inside
 from PIL import Image
 
 from planner.kinematics import TipErrors
@@ -127,23 +127,7 @@ def test_write_plots_animation_wiring(result, tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("draw", [plots.draw_scene, plots.draw_time_histories])
 def test_the_fixed_margins_keep_every_label_inside_the_figure_and_off_the_other_axes(result, draw):
-    """What tight_layout guaranteed, for the margins now given in inches: every axes' labels,
-    tick labels, title and legend lie inside the figure, and none reaches into another axes."""
-    fig = draw(result)
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    page = fig.bbox
-    axes = fig.axes
-    for ax in axes:
-        box = ax.get_tightbbox(renderer)
-        assert page.x0 - 0.5 <= box.x0 and box.x1 <= page.x1 + 0.5, (ax.get_title(), box, page)
-        assert page.y0 - 0.5 <= box.y0 and box.y1 <= page.y1 + 0.5, (ax.get_title(), box, page)
-        for other in axes:
-            if other is not ax:
-                assert not box.overlaps(other.get_window_extent(renderer)), (ax.get_title(), other.get_title())
-    for title in (t for t in fig.findobj(Text) if t.figure is fig and t.get_text() == fig.get_suptitle() != ""):
-        box = title.get_window_extent(renderer)
-        assert box.y1 <= page.y1 and all(not box.overlaps(ax.get_tightbbox(renderer)) for ax in axes)
+    assert_labels_inside(draw(result))
 
 
 def test_write_figure_writes_each_figure_file_by_name(result, tmp_path):

@@ -10,6 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from figure_layout import assert_labels_inside
 from images import png_size
 from timed_moves import planar_move
 
@@ -99,6 +100,14 @@ def test_the_run_colour_bar_ticks_at_most_about_ten_runs_and_one_run_has_none(se
     assert list(figures[0].axes[3].get_yticks()) == [1, 2, 4, 6, 8, 10, 12]      # every 2nd, the first and last
     testbed.plot_tip_errors(context, planned, _runs(planned, 1), tmp_path / "one.png", dpi=30)
     assert len(figures[1].axes) == 3
+
+
+@pytest.mark.parametrize("runs", [1, 12])
+def test_the_fixed_margins_keep_every_label_inside_both_figures(setup, figures, tmp_path, runs):
+    context, planned, _ = setup
+    testbed.write_testbed_plots(context, planned, _runs(planned, runs), tmp_path, title="runs")
+    for fig in figures:
+        assert_labels_inside(fig)
 
 
 def test_write_testbed_plots_writes_both_figures_into_the_folder(setup, tmp_path, monkeypatch):
