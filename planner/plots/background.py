@@ -10,13 +10,17 @@ milliseconds.  Where that is not possible or not worth it (no ``fork`` start met
 core, or another thread running, which makes forking unsafe) :meth:`PlotWorker.start` returns
 None and the caller draws the figures itself.
 
-The worker draws only into the folder it is given (the result folder's temporary one), reports
-every path written, and sends back any exception; the caller raises it, so a failed plot leaves
-no partial result folder behind.  The worker leads a process group of its own, which its helper
-joins, so that both are stopped at once; without a group it draws everything itself.
+Only the worker writes files, and only into the folder it is given (the result folder's
+temporary one): its helper renders its figures in memory and sends them back, so that once the
+worker has ended nothing writes there.  The worker reports every path written and sends back any
+exception; the caller raises it, so a failed plot leaves no partial result folder behind.  The
+worker leads a process group of its own, which its helper joins, so that both are stopped at
+once (without a group it draws everything itself); on Linux each is also killed when the process
+that forked it ends, so neither draws on for a command that is gone.
 """
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import pickle
@@ -37,12 +41,14 @@ class PlotWorkerError(RuntimeError):
     killed, or its exception does not pickle); the message has the traceback or exit status."""
 
 
-def _serve(conn, command_end) -> None:
+def _serve(conn, command_end, command: int) -> None:
     """The worker: import the figure code, wait for one job, draw it with its helper, answer."""
     command_end.close()      # the command's end, held here too, would hide the command's exit from recv
+    _die_with(command)
     leads = _lead_own_group()
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # Ctrl-C is the command's to handle: it closes us
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTTOU, signal.SIG_IGN)     # a background group may still write to the terminal
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPS)
     try:
         from . import plan as figures  # the import this worker exists to do early
@@ -55,15 +61,41 @@ def _serve(conn, command_end) -> None:
     if job is None:
         return
     if figures is None:
-        conn.send(failure)
-        return
-    data, folder, shares = job
-    if not leads:              # a helper could not be stopped with this worker: draw everything here
+        answer = failure
+    else:
+        answer = _draw_job(figures, conn, *job, helpers_allowed=leads)
+    try:
+        conn.send(answer)
+    except OSError:                                   # the command is gone
+        pass
+
+
+def _draw_job(figures, conn, data, folder: Path, shares: list[list[str]], *, helpers_allowed: bool):
+    """Share 0 drawn here into ``folder``, the others by helpers in memory, written here."""
+    if not helpers_allowed:    # a helper could not be stopped with this worker: draw everything here
         shares = [[name for share in shares for name in share]]
-    helpers = [_fork_helper(figures, data, folder, share, conn) for share in shares[1:]]
-    answers = [_draw(figures, data, folder, shares[0])] + [_collect(*helper) for helper in helpers]
+    helpers = [_fork_helper(figures, data, share, conn) for share in shares[1:]]
+    answers = [_draw(figures, data, folder, shares[0])]
+    for helper in helpers:
+        answer = _collect(*helper)
+        if answer[0] == "ok":
+            for name, png in answer[1]:
+                (folder / name).write_bytes(png)
+            answer = ("ok", [folder / name for name, _ in answer[1]])
+        answers.append(answer)
     failures = [a for a in answers if a[0] != "ok"]
-    conn.send(failures[0] if failures else ("ok", [path for a in answers for path in a[1]]))
+    return failures[0] if failures else ("ok", [path for a in answers for path in a[1]])
+
+
+def _die_with(parent: int) -> None:
+    """Linux: be killed when the process that forked this one ends (PR_SET_PDEATHSIG), so that
+    nothing draws on for a command that is gone; elsewhere nothing."""
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return
+    if prctl(1, signal.SIGKILL, 0, 0, 0) == 0 and os.getppid() != parent:
+        os._exit(1)                                   # it ended before the request took hold
 
 
 def _lead_own_group() -> bool:
@@ -92,15 +124,25 @@ def _draw(figures, data, folder: Path, names: list[str]):
         return _failure(exc)
 
 
-def _fork_helper(figures, data, folder: Path, names: list[str], worker_conn):
-    """A child of the worker drawing ``names``: (its pid, the end its answer arrives on)."""
+def _render(figures, data, names: list[str]):
+    """("ok", [(name, PNG bytes)]) or :func:`_failure`'s answer: a helper writes no file."""
+    try:
+        return ("ok", [(name, figures.figure_png(data, name)) for name in names])
+    except BaseException as exc:                      # noqa: BLE001 - every failure goes back to the caller
+        return _failure(exc)
+
+
+def _fork_helper(figures, data, names: list[str], worker_conn):
+    """A child of the worker rendering ``names``: (its pid, the end its answer arrives on)."""
     answer, send = multiprocessing.Pipe(duplex=False)
+    worker = os.getpid()
     pid = os.fork()
-    if pid == 0:                                      # the helper: draw, answer, and leave at once
+    if pid == 0:                                      # the helper: render, answer, and leave at once
         try:
+            _die_with(worker)
             worker_conn.close()                       # so a dead worker's command sees its end at once
             answer.close()
-            send.send(_draw(figures, data, folder, names))
+            send.send(_render(figures, data, names))
         finally:
             os._exit(0)
     send.close()
@@ -139,7 +181,7 @@ class PlotWorker:
         self.process, self._conn, self.parallel = process, conn, parallel
         self.pid = process.pid
         self.exitcode: int | None = None          # once closed
-        self._answered = False
+        self._answered = self._closed = False
 
     @classmethod
     def start(cls, parallel: int = 2, *, refuse_beside_threads: bool = True) -> "PlotWorker | None":
@@ -154,18 +196,29 @@ class PlotWorker:
             return None
         ctx = multiprocessing.get_context("fork")
         parent_end, child_end = ctx.Pipe()
-        process = ctx.Process(target=_serve, args=(child_end, parent_end), daemon=True, name="spacerrt-plots")
+        process = ctx.Process(target=_serve, args=(child_end, parent_end, os.getpid()), daemon=True,
+                              name="spacerrt-plots")
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOPS)
         try:
             process.start()
-        finally:
+        except OSError:                               # no fork now (no memory, too many processes)
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-        child_end.close()
+            parent_end.close()
+            child_end.close()
+            return None
         try:
-            os.setpgid(process.pid, process.pid)      # as the worker does: whichever runs first
-        except OSError:                               # it did already (or may not): either way done
-            pass
-        return cls(process, parent_end, max(1, parallel))
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)   # a Ctrl-C held back arrives here
+            child_end.close()
+            try:
+                os.setpgid(process.pid, process.pid)  # as the worker does: whichever runs first
+            except OSError:                           # it did already (or may not): either way done
+                pass
+            return cls(process, parent_end, max(1, parallel))
+        except BaseException:
+            process.kill()
+            process.join()
+            parent_end.close()
+            raise
 
     def submit(self, result, folder: Path | str, names: list[str]) -> None:
         """Send the figures ``names`` (:func:`planner.plots.plan_data.figure_names`, slowest first)
@@ -200,10 +253,14 @@ class PlotWorker:
 
     def close(self) -> None:
         """Stop the worker: once it has answered it is ending by itself; before that it and its
-        helper are killed at once (what they wrote is in a temporary folder the caller removes)."""
+        helper are killed at once (what it wrote is in a temporary folder the caller removes).
+        Closing again does nothing."""
+        if self._closed:                              # write_plan_result closes it on failure, then the with
+            return
+        self._closed = True
         if not self._answered:
             self._kill()
-        self.process.join()
+        self.process.join()                           # only the worker writes: nothing writes after this
         self.exitcode = self.process.exitcode
         self._conn.close()
         self.process.close()

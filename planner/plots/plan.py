@@ -9,6 +9,7 @@ says.
 """
 from __future__ import annotations
 
+import io
 import math
 import numbers
 from pathlib import Path
@@ -21,7 +22,7 @@ from .plan_data import PlanFigureData, plan_figure_data
 from .scene import GOAL, apply_box, draw_environment, margins_in_inches, new_figure, rectangle, scene_box, scene_figure
 
 __all__ = ["plot_scene", "plot_time_histories", "animate", "write_plots", "draw_scene", "draw_time_histories",
-           "write_figure", "FIGURES", "MAX_FRAMES"]
+           "write_figure", "figure_png", "FIGURES", "PNG_FIGURES", "MAX_FRAMES"]
 
 MAX_FRAMES = 150
 """Upper bound on the animation's frame count (keeps writing a GIF to a few seconds)."""
@@ -60,7 +61,10 @@ def _title(result) -> str:
 # --------------------------------------------------------------------------------------------
 # The scene.
 
-def plot_scene(result, path: Path | str, *, snapshots: int = _SNAPSHOTS, dpi: int = 130) -> Path:
+_SCENE_DPI, _HISTORIES_DPI = 130, 110
+
+
+def plot_scene(result, path: Path | str, *, snapshots: int = _SNAPSHOTS, dpi: int = _SCENE_DPI) -> Path:
     """Obstacles, margins, goal, satellite and arm snapshots (fading from start to end), the
     delivered tip path and the raw connected path's tip path (``result``: a plan result or its
     :class:`planner.plots.plan_data.PlanFigureData`)."""
@@ -127,7 +131,7 @@ def _nearest_branch(angle: float, reference: float) -> float:
     return angle + 2 * math.pi * round((reference - angle) / (2 * math.pi))
 
 
-def plot_time_histories(result, path: Path | str, *, dpi: int = 110) -> Path:
+def plot_time_histories(result, path: Path | str, *, dpi: int = _HISTORIES_DPI) -> Path:
     """Joint angles and rates, tip position and angle, satellite angle and joint torques vs time
     (``result``: a plan result or its :class:`planner.plots.plan_data.PlanFigureData`)."""
     path = Path(path)
@@ -293,6 +297,18 @@ FIGURES = {"animation.gif": animate, "time_histories.png": plot_time_histories, 
 def write_figure(data: PlanFigureData, out_dir: Path | str, name: str) -> Path:
     """Write the figure ``name`` (one of :data:`planner.plots.plan_data.FIGURE_FILES`) into ``out_dir``."""
     return FIGURES[name](data, Path(out_dir) / name)
+
+
+PNG_FIGURES = {"time_histories.png": (draw_time_histories, _HISTORIES_DPI), "scene.png": (draw_scene, _SCENE_DPI)}
+"""The figures :func:`figure_png` renders: how each is drawn, at what resolution."""
+
+
+def figure_png(data: PlanFigureData, name: str) -> bytes:
+    """The PNG file ``name`` (a key of :data:`PNG_FIGURES`) in memory, the bytes :func:`write_figure` writes."""
+    draw, dpi = PNG_FIGURES[name]
+    buffer = io.BytesIO()
+    draw(data).savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
 
 
 def write_plots(result, out_dir: Path | str, animate: bool = False) -> list[Path]:

@@ -158,19 +158,29 @@ def test_unknown_setting_exits_2(tmp_path):
 
 
 _PLAN_THEN_LIST_CHILDREN = """
-import multiprocessing, sys
+import multiprocessing, sys, time
+if sys.argv[1] == "slow-figures":        # 60 s of drawing: a signal then comes while the figures are drawn
+    import planner.plots.plan as figures
+    for name in ("write_figure", "figure_png"):
+        real = getattr(figures, name)
+        setattr(figures, name, lambda *a, _real=real: (time.sleep(60), _real(*a))[1])
 from planner.cli.main import main
-code = main(sys.argv[1:])
+code = main(sys.argv[2:])
 print("children", len(multiprocessing.active_children()))
 sys.exit(code)
 """
 
 
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as fh:
+        return [int(p) for p in fh.read().split()]
+
+
 def test_plots_are_drawn_by_workers_that_are_gone_when_the_command_ends(tmp_path):
     out = tmp_path / "plotted"
-    proc = subprocess.run([sys.executable, "-c", _PLAN_THEN_LIST_CHILDREN, "plan", str(SCENARIO_A), "--iterations",
-                           "300", "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", _PLAN_THEN_LIST_CHILDREN, "-", "plan", str(SCENARIO_A),
+                           "--iterations", "300", "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode in (0, 3), proc.stderr
     assert sorted(p.name for p in out.iterdir()) == ["report.json", "scene.png", "time_histories.png",
                                                      "trajectory.csv"]
@@ -178,18 +188,29 @@ def test_plots_are_drawn_by_workers_that_are_gone_when_the_command_ends(tmp_path
     assert proc.stdout.splitlines()[-1] == "children 0"
 
 
-def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path):
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds the plot worker in /proc")
+@pytest.mark.parametrize("phase", ["planning", "drawing"])
+def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase):
     out = tmp_path / "stopped"
-    proc = subprocess.Popen([sys.executable, "-c", _PLAN_THEN_LIST_CHILDREN, "plan", str(SCENARIO_A), "--iterations",
-                             "400000", "--seed", "2", "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    iterations, mode = ("400000", "-") if phase == "planning" else ("300", "slow-figures")
+    proc = subprocess.Popen([sys.executable, "-u", "-c", _PLAN_THEN_LIST_CHILDREN, mode, "plan", str(SCENARIO_A),
+                             "--iterations", iterations, "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(3.0)     # imported, the workers forked, the search under way (it takes about 5 s)
-        assert proc.poll() is None
+        deadline = time.monotonic() + 60
+        while not _children(proc.pid):                   # the plot worker, forked before the plan
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.01)
+        worker = _children(proc.pid)[0]
+        if phase == "drawing":                           # the worker's helper: the figures are being drawn
+            while not _children(worker):
+                assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+                time.sleep(0.01)
         proc.send_signal(signal.SIGTERM)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         proc.kill()
     assert proc.returncode == 130, stderr
     assert stdout.splitlines()[-1] == "children 0"
+    assert not Path(f"/proc/{worker}").exists() or "Z" in Path(f"/proc/{worker}/stat").read_text().rsplit(")")[1][:3]
     assert_no_output(out)

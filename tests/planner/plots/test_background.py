@@ -9,6 +9,7 @@ The suite itself leaves idle daemon threads behind (Dask's), so these tests star
 with ``refuse_beside_threads=False``; the refusal is tested on its own."""
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import pickle
@@ -17,6 +18,7 @@ import subprocess
 import sys
 import threading
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -39,8 +41,17 @@ def data():
 
 def start(**options) -> PlotWorker:
     worker = PlotWorker.start(refuse_beside_threads=False, **options)
-    assert worker is not None, "this machine has a single core"
+    if worker is None:
+        pytest.skip("a single core: no plot worker")
     return worker
+
+
+def slow(monkeypatch, seconds: float, *names: str) -> None:
+    """Make the figure functions ``names`` of planner.plots.plan wait first (a forked worker and
+    its helper inherit it): the drawing outlasts whatever a test does meanwhile."""
+    for name in names:
+        real = getattr(figures, name)
+        monkeypatch.setattr(figures, name, lambda *a, _real=real: (time.sleep(seconds), _real(*a))[1])
 
 
 def until(condition, seconds: float = 20.0):
@@ -87,13 +98,32 @@ def test_the_worker_draws_the_same_files_as_this_process(data, tmp_path, paralle
 
 
 def test_a_failure_is_raised_with_its_type_and_traceback_from_the_helper_too(data, tmp_path):
-    for names in (["nothing.png", "scene.png"], ["scene.png", "nothing.png"]):     # the worker's, the helper's
+    for names, where in ((["nothing.png", "scene.png"], "write_figure"),     # the worker's own share
+                         (["scene.png", "nothing.png"], "figure_png")):      # the helper's, rendered in memory
         with start() as worker:
             worker.submit(data, tmp_path, names)
             with pytest.raises(KeyError, match="nothing.png") as caught:
                 worker.wait()
         assert isinstance(caught.value.__cause__, PlotWorkerError)
-        assert "write_figure" in str(caught.value.__cause__)
+        assert where in str(caught.value.__cause__)
+
+
+def test_closing_twice_does_nothing_and_a_failure_through_write_plan_result_keeps_its_type(tmp_path, monkeypatch):
+    from planner.io.plan_result import write_plan_result
+
+    result = synthetic_result(sample_rate=5.0)
+    report = result.report
+    result.report = SimpleNamespace(**vars(report), as_dict=functools.partial(dict, format="spacerrt-plan-result/1",
+                                                                              scenario_file="s.toml"))
+
+    def fail(*args):
+        raise RuntimeError("the drawing failed")
+    monkeypatch.setattr(figures, "write_figure", fail)     # the forked worker inherits it
+    with start() as worker:
+        with pytest.raises(RuntimeError, match="the drawing failed"):
+            write_plan_result(result, tmp_path / "plan", plot_worker=worker)     # closes it on the way out
+    worker.close()
+    assert worker.exitcode is not None and list(tmp_path.iterdir()) == []
 
 
 class _Unpicklable(Exception):
@@ -144,21 +174,22 @@ def test_a_killed_worker_is_a_plot_worker_error(data, tmp_path):
             worker.wait()
 
 
-def test_a_killed_worker_is_noticed_while_its_helper_still_draws(data, tmp_path):
+def test_a_killed_worker_is_noticed_at_once_and_its_helper_ends_with_it(data, tmp_path, monkeypatch):
+    slow(monkeypatch, 5.0, "figure_png")
     with start() as worker:
-        worker.submit(data, tmp_path, ["scene.png", "time_histories.png"])    # the helper has the slower one
+        worker.submit(data, tmp_path, ["scene.png", "time_histories.png"])
         until(lambda: children_of(worker.pid))
         helper = children_of(worker.pid)[0]
         os.kill(worker.pid, signal.SIGKILL)
+        started = time.monotonic()
         with pytest.raises(PlotWorkerError, match="exit code -9"):
             worker.wait()
-        assert running(helper)        # the helper holds no end of the command's pipe
-    until(lambda: not running(helper), seconds=5.0)    # closing killed it ...
-    time.sleep(0.5)
-    assert list(tmp_path.iterdir()) == []               # ... before it could write its figure
+        assert time.monotonic() - started < 2.5        # not after the helper's 5 s: it holds no end of our pipe
+    until(lambda: not running(helper), seconds=2.5)    # killed with the worker (or by closing), not done
 
 
-def test_a_killed_helper_is_a_plot_worker_error(data, tmp_path):
+def test_a_killed_helper_is_a_plot_worker_error(data, tmp_path, monkeypatch):
+    slow(monkeypatch, 5.0, "figure_png")
     with start() as worker:
         worker.submit(data, tmp_path, ["time_histories.png", "scene.png"])
         until(lambda: children_of(worker.process.pid))
@@ -167,16 +198,15 @@ def test_a_killed_helper_is_a_plot_worker_error(data, tmp_path):
             worker.wait()
 
 
-def test_closing_an_unfinished_worker_kills_it_and_its_helper(data, tmp_path):
+def test_closing_an_unfinished_worker_kills_it_and_its_helper(data, tmp_path, monkeypatch):
+    slow(monkeypatch, 5.0, "write_figure", "figure_png")
     worker = start()
-    worker.submit(data, tmp_path, ["scene.png", "time_histories.png"])    # the helper has the slower one
-    until(lambda: children_of(worker.process.pid))
+    worker.submit(data, tmp_path, ["scene.png", "time_histories.png"])
+    until(lambda: children_of(worker.pid))
     helper = children_of(worker.pid)[0]
     worker.close()
-    assert worker.exitcode == -signal.SIGKILL
-    until(lambda: not running(helper), seconds=5.0)    # killed with it (a zombie until init reaps it) ...
-    time.sleep(0.5)
-    assert list(tmp_path.iterdir()) == []               # ... before it could write its figure
+    assert worker.exitcode == -signal.SIGKILL and list(tmp_path.iterdir()) == []   # only the worker writes
+    until(lambda: not running(helper), seconds=2.5)    # killed with it (a zombie until init reaps it)
 
 
 def test_closing_a_worker_that_got_no_figures_kills_it_at_once():
@@ -185,16 +215,40 @@ def test_closing_a_worker_that_got_no_figures_kills_it_at_once():
     assert worker.exitcode == -signal.SIGKILL
 
 
-def test_the_worker_ends_when_the_command_dies():
-    code = ("import os, signal, sys\n"
-            "from planner.plots.background import PlotWorker\n"
-            "worker = PlotWorker.start()\n"
-            "print(worker.process.pid, flush=True)\n"
-            "os.kill(os.getpid(), signal.SIGKILL)\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == -signal.SIGKILL, proc.stderr
-    pid = int(proc.stdout.split()[0])
-    until(lambda: not running(pid))
+_COMMAND_THAT_DIES = """
+import os, pickle, signal, sys, time
+import planner.plots.plan as figures
+from planner.plots.background import PlotWorker
+for name in ("write_figure", "figure_png"):       # 10 s of drawing: the worker and helper would outlive us
+    real = getattr(figures, name)
+    setattr(figures, name, lambda *a, _real=real: (time.sleep(10), _real(*a))[1])
+worker = PlotWorker.start()
+print(worker.pid, flush=True)
+if sys.argv[1] == "drawing":
+    worker.submit(pickle.loads(bytes.fromhex(sys.argv[2])), sys.argv[3], ["scene.png", "time_histories.png"])
+    while not open(f"/proc/{worker.pid}/task/{worker.pid}/children").read().split():
+        time.sleep(0.005)
+    print(open(f"/proc/{worker.pid}/task/{worker.pid}/children").read().split()[0], flush=True)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+@pytest.mark.parametrize("phase", ["waiting", "drawing"])
+def test_the_worker_and_its_helper_end_when_the_command_dies(data, tmp_path, phase):
+    proc = subprocess.run([sys.executable, "-c", _COMMAND_THAT_DIES, phase, pickle.dumps(data).hex(), str(tmp_path)],
+                          capture_output=True, text=True, timeout=60)
+    pids = [int(p) for p in proc.stdout.split()]
+    try:
+        assert proc.returncode == -signal.SIGKILL, proc.stderr
+        assert len(pids) == (2 if phase == "drawing" else 1)
+        until(lambda: not any(running(p) for p in pids), seconds=3.0)     # long before their 10 s
+        assert list(tmp_path.iterdir()) == []
+    finally:
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def test_ctrl_c_is_left_to_the_command(data, tmp_path):
