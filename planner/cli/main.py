@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         130 interrupted.
     """
     args = build_parser().parse_args(argv)
-    previous = _terminate_as_interrupt()
+    previous = _stops_as_interrupt()
     try:
         return args.func(args)
     except (SpecError, UserError, OutputFolderError, FolderInUse) as exc:
@@ -50,27 +50,35 @@ def main(argv: list[str] | None = None) -> int:
         print(f"spacerrt: model build failed: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print("spacerrt: interrupted", file=sys.stderr)
+        try:
+            print("spacerrt: interrupted", file=sys.stderr)
+        except OSError:             # the terminal is gone (SIGHUP): the clean stop is what counts
+            pass
         return EXIT_INTERRUPTED
     except BrokenPipeError:         # output piped into a reader that stopped (| head): nothing to say
         sys.stderr.close()
         return EXIT_FAILED
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def _terminate_as_interrupt():
-    """SIGTERM (kill, a batch system's stop) takes Ctrl-C's path: the same prompt, clean stop
-    (worker processes and generator children stopped, temporary folders removed, finished runs
-    kept).  Only in the main thread, where Python can install handlers; returns the old handler."""
+def _stops_as_interrupt() -> dict:
+    """SIGTERM (kill, a batch system's stop) and SIGHUP (the terminal closed) take Ctrl-C's path:
+    a clean stop (worker processes and generator children stopped, temporary folders removed,
+    finished runs kept).  SIGHUP only where it has its default action: under ``nohup`` (ignored)
+    the command runs on.  Only in the main thread, where Python can install handlers; returns the
+    handlers replaced, to put back."""
     if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGTERM, _interrupt)
+        return {}
+    stops = [signal.SIGTERM]
+    if hasattr(signal, "SIGHUP") and signal.getsignal(signal.SIGHUP) is signal.SIG_DFL:
+        stops.append(signal.SIGHUP)
+    return {signum: signal.signal(signum, _interrupt) for signum in stops}
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """planner.cli.main: the parser's commands, and main()'s contract with the shell: each kind of error
-becomes its exit code and one line on stderr, SIGTERM takes Ctrl-C's path (exit 130) while a command
-runs and the previous handler is back afterwards, and a closed pipe ends quietly; a command imports
-only the heavy libraries it uses."""
+becomes its exit code and one line on stderr, SIGTERM and SIGHUP take Ctrl-C's path (exit 130) while a
+command runs (SIGHUP unless it is ignored, as under nohup) and the previous handlers are back
+afterwards, and a closed pipe ends quietly; a command imports only the heavy libraries it uses."""
 from __future__ import annotations
 
 import argparse
@@ -76,6 +76,26 @@ def test_ctrl_c_exits_130(monkeypatch, capsys):
 def test_the_commands_own_exit_code_is_returned(monkeypatch):
     assert run_with(monkeypatch, lambda args: 3) == 3
     assert run_with(monkeypatch, lambda args: 0) == 0
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="no SIGHUP here")
+def test_sighup_is_an_interrupt_unless_it_is_ignored_and_the_old_disposition_returns(monkeypatch, capsys):
+    old = signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    try:
+        def command(args):
+            os.kill(os.getpid(), signal.SIGHUP)
+            time.sleep(5)                               # interrupted by the handler long before this ends
+            return 0
+
+        assert run_with(monkeypatch, command) == 130
+        assert capsys.readouterr().err == "spacerrt: interrupted\n"
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)    # as nohup leaves it: the command runs on
+        seen = []
+        assert run_with(monkeypatch, lambda args: seen.append(signal.getsignal(signal.SIGHUP)) or 0) == 0
+        assert seen == [signal.SIG_IGN] and signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, old)
 
 
 def test_other_exceptions_are_not_swallowed(monkeypatch):

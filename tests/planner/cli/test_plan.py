@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import re
 import signal
 import subprocess
@@ -172,8 +173,23 @@ sys.exit(code)
 
 
 def _children(pid: int) -> list[int]:
-    with open(f"/proc/{pid}/task/{pid}/children") as fh:
-        return [int(p) for p in fh.read().split()]
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as fh:
+            return [int(p) for p in fh.read().split()]
+    except FileNotFoundError:          # it has ended
+        return []
+
+
+def _plot_worker_of(pid: int) -> int | None:
+    """The command's plot worker: the child leading a process group of its own (a compiler the
+    command runs, say, is in the command's)."""
+    for child in _children(pid):
+        try:
+            if os.getpgid(child) == child:
+                return child
+        except ProcessLookupError:
+            pass
+    return None
 
 
 def test_plots_are_drawn_by_workers_that_are_gone_when_the_command_ends(tmp_path):
@@ -189,24 +205,26 @@ def test_plots_are_drawn_by_workers_that_are_gone_when_the_command_ends(tmp_path
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="finds the plot worker in /proc")
-@pytest.mark.parametrize("phase", ["planning", "drawing"])
-def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase):
+@pytest.mark.parametrize("phase, stop", [("planning", signal.SIGTERM), ("drawing", signal.SIGTERM),
+                                         ("planning", signal.SIGHUP)])
+def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase, stop):
     out = tmp_path / "stopped"
     iterations, mode = ("400000", "-") if phase == "planning" else ("300", "slow-figures")
     proc = subprocess.Popen([sys.executable, "-u", "-c", _PLAN_THEN_LIST_CHILDREN, mode, "plan", str(SCENARIO_A),
                              "--iterations", iterations, "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))   # as in a terminal
     try:
         deadline = time.monotonic() + 60
-        while not _children(proc.pid):                   # the plot worker, forked before the plan
+        while _plot_worker_of(proc.pid) is None:         # the plot worker, forked before the plan
             assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
             time.sleep(0.01)
-        worker = _children(proc.pid)[0]
+        worker = _plot_worker_of(proc.pid)
         if phase == "drawing":                           # the worker's helper: the figures are being drawn
             while not _children(worker):
                 assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
                 time.sleep(0.01)
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(stop)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         proc.kill()
