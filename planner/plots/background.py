@@ -75,7 +75,7 @@ def _draw_job(figures, conn, data, folder: Path, shares: list[list[str]], *, hel
     if not helpers_allowed:    # a helper could not be stopped with this worker: draw everything here
         shares = [[name for share in shares for name in share]]
     helpers = [_fork_helper(figures, data, share, conn) for share in shares[1:]]
-    answers = [_draw(figures, data, folder, shares[0])]
+    answers = [_answer(lambda name: figures.write_figure(data, folder, name), shares[0])]
     for helper in helpers:
         answer = _collect(*helper)
         if answer[0] == "ok":
@@ -116,18 +116,10 @@ def _failure(exc: BaseException):
         return ("error", None, text)
 
 
-def _draw(figures, data, folder: Path, names: list[str]):
-    """("ok", paths) or :func:`_failure`'s answer."""
+def _answer(produce, names: list[str]):
+    """("ok", [produce(name) for each name]) or :func:`_failure`'s answer."""
     try:
-        return ("ok", [figures.write_figure(data, folder, name) for name in names])
-    except BaseException as exc:                      # noqa: BLE001 - every failure goes back to the caller
-        return _failure(exc)
-
-
-def _render(figures, data, names: list[str]):
-    """("ok", [(name, PNG bytes)]) or :func:`_failure`'s answer: a helper writes no file."""
-    try:
-        return ("ok", [(name, figures.figure_png(data, name)) for name in names])
+        return ("ok", [produce(name) for name in names])
     except BaseException as exc:                      # noqa: BLE001 - every failure goes back to the caller
         return _failure(exc)
 
@@ -142,7 +134,7 @@ def _fork_helper(figures, data, names: list[str], worker_conn):
             _die_with(worker)
             worker_conn.close()                       # so a dead worker's command sees its end at once
             answer.close()
-            send.send(_render(figures, data, names))
+            send.send(_answer(lambda name: (name, figures.figure_png(data, name)), names))   # writes no file
         finally:
             os._exit(0)
     send.close()

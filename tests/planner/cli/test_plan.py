@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import children_of, running
 
 from planner.scenario import load_scenario
 
@@ -172,18 +173,10 @@ sys.exit(code)
 """
 
 
-def _children(pid: int) -> list[int]:
-    try:
-        with open(f"/proc/{pid}/task/{pid}/children") as fh:
-            return [int(p) for p in fh.read().split()]
-    except FileNotFoundError:          # it has ended
-        return []
-
-
 def _plot_worker_of(pid: int) -> int | None:
     """The command's plot worker: the child leading a process group of its own (a compiler the
     command runs, say, is in the command's)."""
-    for child in _children(pid):
+    for child in children_of(pid):
         try:
             if os.getpgid(child) == child:
                 return child
@@ -221,7 +214,7 @@ def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase, 
             time.sleep(0.01)
         worker = _plot_worker_of(proc.pid)
         if phase == "drawing":                           # the worker's helper: the figures are being drawn
-            while not _children(worker):
+            while not children_of(worker):
                 assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
                 time.sleep(0.01)
         proc.send_signal(stop)
@@ -230,5 +223,5 @@ def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase, 
         proc.kill()
     assert proc.returncode == 130, stderr
     assert stdout.splitlines()[-1] == "children 0"
-    assert not Path(f"/proc/{worker}").exists() or "Z" in Path(f"/proc/{worker}/stat").read_text().rsplit(")")[1][:3]
+    assert not running(worker)
     assert_no_output(out)

@@ -21,6 +21,7 @@ import time
 from types import SimpleNamespace
 
 import pytest
+from processes import children_of, running
 
 import planner.plots
 from planner.plots import background
@@ -59,19 +60,6 @@ def until(condition, seconds: float = 20.0):
     while not condition():
         assert time.monotonic() < deadline, "timed out"
         time.sleep(0.005)
-
-
-def children_of(pid: int) -> list[int]:
-    with open(f"/proc/{pid}/task/{pid}/children") as fh:
-        return [int(p) for p in fh.read().split()]
-
-
-def running(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
-    except FileNotFoundError:
-        return False
 
 
 def ignores_sigint(pid: int) -> bool:
