@@ -8,9 +8,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..model import Model
+from .spline import ClampedSpline
 
 __all__ = ["Trajectory", "time_parametrise", "torque_limited_knots", "redistribute_knots"]
 
@@ -26,7 +26,7 @@ class Trajectory:
     sat_position: np.ndarray   # (T, 2)
     tip: np.ndarray            # (T, 3) x, y, angle
     torque: np.ndarray         # (T, n) from inverse dynamics
-    spline: CubicSpline        # q(t), for the verification's continuous torque
+    spline: ClampedSpline      # q(t), for the verification's continuous torque
 
     @property
     def configs(self) -> np.ndarray:
@@ -37,7 +37,7 @@ def time_parametrise(model: Model, com, sat0: float, points: np.ndarray, duratio
                      rate: float, knots: np.ndarray | None = None) -> Trajectory:
     """The timed trajectory through `points`; knot times uniform over the duration by default."""
     knots = np.linspace(0.0, duration, len(points)) if knots is None else np.asarray(knots, dtype=float)
-    spline = CubicSpline(knots, points, bc_type="clamped")
+    spline = ClampedSpline(knots, points)
     count = int(np.ceil(duration * rate)) + 1
     t = np.linspace(0.0, duration, count)
     q, dq, ddq = spline(t), spline(t, 1), spline(t, 2)

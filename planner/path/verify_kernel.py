@@ -7,9 +7,9 @@ import ctypes
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..model import Model
+from .spline import ClampedSpline
 
 __all__ = ["FullMotion", "integrate_full", "has_verify_kernel", "joint_motion_coefficients"]
 
@@ -54,7 +54,7 @@ def has_verify_kernel(model: Model) -> bool:
     return True
 
 
-def joint_motion_coefficients(spline: CubicSpline) -> tuple[np.ndarray, np.ndarray]:
+def joint_motion_coefficients(spline: ClampedSpline) -> tuple[np.ndarray, np.ndarray]:
     """(breaks, coefficients) of (q, dq, ddq)(t) as one piecewise cubic: coefficients of shape
     (4, pieces, 3n), highest power first, the layout of scipy's PPoly."""
     c = spline.c                                    # (4, pieces, n)
@@ -65,7 +65,7 @@ def joint_motion_coefficients(spline: CubicSpline) -> tuple[np.ndarray, np.ndarr
             np.ascontiguousarray(np.concatenate([c, d1, d2], axis=2), dtype=float))
 
 
-def integrate_full(model: Model, spline: CubicSpline, y0: np.ndarray, t_eval: np.ndarray,
+def integrate_full(model: Model, spline: ClampedSpline, y0: np.ndarray, t_eval: np.ndarray,
                    rtol: float = 1e-10, atol: float = 1e-10, knot_stops: bool = True) -> FullMotion:
     """The full equations from the state y0 = (Q, dQ) at t_eval[0] to t_eval[-1], with the joint
     torques of the reduced inverse dynamics along ``spline``; states at every t_eval (``rtol``

@@ -5,24 +5,28 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline, PPoly
+from scipy.interpolate import PPoly
 
 from ..model import Model
+from .spline import ClampedSpline
 from .verify_kernel import FullMotion
 
 __all__ = ["integrate_full_scipy", "integrate_pieces", "joint_motion"]
 
 
-def joint_motion(spline: CubicSpline) -> PPoly:
+def joint_motion(spline: ClampedSpline) -> PPoly:
     """(q, dq, ddq)(t) of a cubic spline as one piecewise polynomial: one evaluation per
-    right-hand side instead of three (the integrator evaluates it tens of thousands of times)."""
+    right-hand side instead of three (the integrator evaluates it tens of thousands of times).
+    SciPy differentiates it: an independent statement of the compiled integrator's coefficients
+    (:func:`planner.path.verify_kernel.joint_motion_coefficients`)."""
+    spline = PPoly(spline.c, spline.x)
     parts = [spline, spline.derivative(1), spline.derivative(2)]
     degree = spline.c.shape[0]
     coeffs = [np.concatenate([np.zeros((degree - p.c.shape[0],) + p.c.shape[1:]), p.c]) for p in parts]
     return PPoly(np.concatenate(coeffs, axis=2), spline.x)
 
 
-def integrate_full_scipy(model: Model, spline: CubicSpline, y0: np.ndarray, t_eval: np.ndarray,
+def integrate_full_scipy(model: Model, spline: ClampedSpline, y0: np.ndarray, t_eval: np.ndarray,
                          rtol: float = 1e-10, atol: float = 1e-10, knot_stops: bool = True) -> FullMotion:
     """What :func:`planner.path.verify_kernel.integrate_full` computes, by SciPy's DOP853: over the
     whole span in one ``solve_ivp`` (``knot_stops=False``), or one per piece of the spline."""

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..model import Model
+from ..path.spline import ClampedSpline
 from ..path.timing import redistribute_knots
 from .quaternion import quat_cumprod, rk4_increments, sign_continuous
 
@@ -29,14 +29,14 @@ class SpatialTrajectory:
     sat_position: np.ndarray    # (T, 3)
     tip: np.ndarray             # (T, 7) position, quaternion (sign continuous)
     torque: np.ndarray          # (T, n) from inverse dynamics
-    spline: CubicSpline         # q(t), for the verification's continuous torque
+    spline: ClampedSpline         # q(t), for the verification's continuous torque
 
     @property
     def configs(self) -> np.ndarray:
         return np.column_stack([self.attitude, self.q])
 
 
-def _integrate_attitude(model: Model, e0, spline: CubicSpline, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _integrate_attitude(model: Model, e0, spline: ClampedSpline, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     omega_fn = model.fn["sat_angular_velocity"]
     omega = omega_fn.batch(spline(t), spline(t, 1))
     tm = 0.5 * (t[:-1] + t[1:])
@@ -48,7 +48,7 @@ def time_parametrise_spatial(model: Model, com, e0, points: np.ndarray, duration
                              knots: np.ndarray | None = None) -> SpatialTrajectory:
     """The timed trajectory through ``points``; knot times uniform over the duration by default."""
     knots = np.linspace(0.0, duration, len(points)) if knots is None else np.asarray(knots, dtype=float)
-    spline = CubicSpline(knots, points, bc_type="clamped")
+    spline = ClampedSpline(knots, points)
     t = np.linspace(0.0, duration, int(np.ceil(duration * rate)) + 1)
     q, dq, ddq = spline(t), spline(t, 1), spline(t, 2)
     e, omega = _integrate_attitude(model, np.asarray(e0, float), spline, t)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
+from ..path.spline import ClampedSpline
 from ..validity.geometry import TOUCH
 
 __all__ = ["reference", "control_reference", "run_ticks", "run_figures"]
@@ -23,7 +23,7 @@ def _tick_times(planned, options) -> np.ndarray:
 def reference(planned, times: np.ndarray):
     """Joint reference, its rate and acceleration at ``times`` (a cubic spline through the plan's
     samples, clamped at rest at both ends; held at the final sample after it)."""
-    spline = CubicSpline(planned.t, planned.q, bc_type="clamped")
+    spline = ClampedSpline(planned.t, planned.q)
     inside = np.minimum(times, planned.t[-1])
     q, dq, ddq = spline(inside), spline(inside, 1), spline(inside, 2)
     after = times > planned.t[-1]
