@@ -396,6 +396,22 @@ static void sr_index_new_nodes(sr_search_tree* t, const double* scale) {
   }
 }
 
+/* For each of the n rows of `queries` (unscaled nodes), the nearest of t's nodes [0, count) closer
+   than `bound` (Eq. 21, scaled coordinates; ties to the lowest index): index[i], -1 if none is,
+   and its distance dist[i].  The tree connection's close cross-tree pairs after a search
+   (planner/path/connect.py): one balanced k-d tree over t's nodes, built here, then the queries. */
+SR_EXPORT void SR_FN(nearest_within)(sr_search_tree* t, const double* scale, const double* queries, long long n,
+                                     double bound, long long* index, double* dist) {
+  long long i;
+  int k;
+  for (i = 0; i < t->count; ++i)
+    for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
+  t->indexed = t->count;
+  t->root = -1;
+  if (t->count > 0) sr_kd_rebuild(t, t->count);
+  for (i = 0; i < n; ++i) index[i] = sr_nearest(t, scale, queries + i * SR_D, -1, bound, dist + i);
+}
+
 /* ---- extension and edge validity ---- */
 
 /* CasADi writes the S x D matrix column-major; edges are stored row-major (state after state). */

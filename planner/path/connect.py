@@ -10,13 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..kinematics import satellite_angles, tip_errors
 from ..model import Model
 from ..search import TreeSearchResult
+from ..search.kernel import nearest_within
 
-__all__ = ["JointPath", "connected_path", "choose_connection", "candidate_pairs", "CONNECTION_CANDIDATES"]
+__all__ = ["JointPath", "connected_path", "choose_connection", "candidate_pairs", "candidate_bound",
+           "CONNECTION_CANDIDATES"]
 
 CONNECTION_CANDIDATES = 64     # close cross-tree pairs examined by choose_connection
 CHASE_TOLERANCE = 1e-7         # pairs whose distances agree this closely count as one (see _candidate_pairs)
@@ -51,22 +52,26 @@ def connected_path(model: Model, result: TreeSearchResult, pair: tuple[int, int]
     return JointPath(q=q, sat_angle=satellite_angles(model, sat0, q), offset=offset, split=len(first) - 1)
 
 
-def _candidate_pairs(result: TreeSearchResult, count: int) -> list[tuple[int, int, float]]:
+def _candidate_pairs(model: Model, result: TreeSearchResult, count: int) -> list[tuple[int, int, float]]:
     t1, t2 = result.trees
-    space = t1.space
-    return candidate_pairs(space.scaled(t1.nodes[:len(t1)]), space.scaled(t2.nodes[:len(t2)]), result.pair,
-                           result.distance, count)
+    d, j = nearest_within(model, t1.nodes[:len(t1)], t2.nodes[:len(t2)], t1.space.scale,
+                          candidate_bound(result.distance))
+    return candidate_pairs(d, j, result.pair, result.distance, count)
 
 
-def candidate_pairs(a: np.ndarray, b: np.ndarray, pair, distance: float, count: int) -> list[tuple[int, int, float]]:
-    """Up to `count` close pairs (tree-1 node, tree-2 node, distance), closest first, of nodes
-    embedded as rows a (tree 1) and b (tree 2) whose Euclidean distance is the metric's: each
-    tree-2 node with its nearest tree-1 node.  Late in a search both trees often grow as two
-    chains chasing each other at a constant distance; pairs along such a chase give the same
-    joined path, so of pairs whose distances agree to CHASE_TOLERANCE only the first is kept.
-    The search's own ``pair`` (at ``distance``) is always included."""
-    # Bounded queries: only pairs within a few times the closest pair's distance can compete.
-    d, j = cKDTree(a).query(b, distance_upper_bound=max(4 * distance, 1e-9))
+def candidate_bound(distance: float) -> float:
+    """How far a tree-2 node's nearest tree-1 node may be for their pair to be a candidate: a few
+    times the closest pair's distance (farther pairs cannot compete)."""
+    return max(4 * distance, 1e-9)
+
+
+def candidate_pairs(d: np.ndarray, j: np.ndarray, pair, distance: float, count: int) -> list[tuple[int, int, float]]:
+    """Up to `count` close pairs (tree-1 node, tree-2 node, distance), closest first, from each
+    tree-2 node i's nearest tree-1 node j[i] at distance d[i] (inf where none is within
+    :func:`candidate_bound`).  Late in a search both trees often grow as two chains chasing each
+    other at a constant distance; pairs along such a chase give the same joined path, so of
+    pairs whose distances agree to CHASE_TOLERANCE only the first is kept.  The search's own
+    ``pair`` (at ``distance``) is always included."""
     found = np.nonzero(np.isfinite(d))[0]
     order = found[np.argsort(d[found], kind="stable")]
     pairs = [(pair[0], pair[1], float(distance))]
@@ -92,7 +97,7 @@ def choose_connection(model: Model, result: TreeSearchResult, validator, com, go
         return connected_path(model, result), {"candidates": 0}
     lo, hi = goal.sat_angle_range
     scored = []
-    for rank, (a, b, dist) in enumerate(_candidate_pairs(result, count)):
+    for rank, (a, b, dist) in enumerate(_candidate_pairs(model, result, count)):
         path = connected_path(model, result, (a, b))
         err = tip_errors(model, com, path.sat_angle[-1], path.q[-1], goal)
         score = max(err.tip_position_error_m / goal.position_tolerance,

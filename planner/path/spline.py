@@ -40,6 +40,8 @@ class ClampedSpline:
         t = (s[:-1] + s[1:] - 2 * slope) / dxr
         self.x = x
         self.c = np.stack((t / dxr, (slope - s[:-1]) / dxr - t, s[:-1], y[:-1]))
+        # (pieces, 4, columns): one gather per evaluation fetches a piece's four coefficients
+        self._by_piece = np.ascontiguousarray(self.c.reshape(4, len(dx), columns).transpose(1, 0, 2))
 
     def __call__(self, t, nu: int = 0) -> np.ndarray:
         """The spline's ``nu``-th derivative at the times ``t`` (any shape): shape t.shape +
@@ -49,7 +51,7 @@ class ClampedSpline:
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
         piece = np.clip(np.searchsorted(self.x, flat, side="right") - 1, 0, len(self.x) - 2)
-        c = self.c.reshape(4, len(self.x) - 1, int(np.prod(self.c.shape[2:])))[:, piece]     # (4, len(t), columns)
+        c = self._by_piece[piece]                                       # (len(t), 4, columns)
         s = (flat - self.x[piece])[:, None]
         # As SciPy's PPoly sums: term k (power k, k >= nu) is c[3 - k] * s**(k - nu) * k!/(k - nu)!,
         # added in increasing k to 0.0, s's power built by repeated products.
@@ -57,7 +59,7 @@ class ClampedSpline:
         with np.errstate(invalid="ignore", over="ignore"):      # infinite t: inf or NaN, as SciPy's
             for k in range(int(nu), 4):
                 factor = float(np.prod(np.arange(k, k - int(nu), -1)))     # k! / (k - nu)!, 1.0 for nu = 0
-                term = c[3 - k] if power is None else c[3 - k] * power
+                term = c[:, 3 - k] if power is None else c[:, 3 - k] * power
                 out = out + term * factor
                 power = s if power is None else power * s
         out[np.isnan(flat)] = np.nan

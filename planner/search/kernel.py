@@ -15,7 +15,7 @@ from ..validity import CompiledChecker
 from .tree import Tree
 from .variants import PAPER, ConnectVariant
 
-__all__ = ["SearchKernel", "solve_shooting"]
+__all__ = ["SearchKernel", "nearest_within", "solve_shooting"]
 
 _ll, _dbl = ctypes.c_longlong, ctypes.c_double
 _p = ctypes.c_void_p
@@ -61,28 +61,36 @@ def _check_layout(model: Model, structs) -> None:
                                f"binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
 
 
+class _IndexArrays:
+    """The arrays of a k-d tree over the rows of ``nodes`` (C-contiguous, one node per row), as
+    the kernel's search_sizes asks for them; ``fields`` are the tree struct's members that point
+    to them."""
+
+    def __init__(self, sizes, nodes: np.ndarray):
+        cap, dim = nodes.shape
+        self.scaled = np.empty_like(nodes)
+        self.order = np.empty(cap, dtype=np.int64)
+        blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
+        sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
+        self.points = np.empty((blocks.value * block_rows.value, dim))
+        self.perm = np.empty(blocks.value * block_rows.value, dtype=np.int64)
+        self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
+        self.fields = dict(nodes=_addr(nodes), scaled=_addr(self.scaled), order=_addr(self.order),
+                           points=_addr(self.points), perm=_addr(self.perm), block_capacity=blocks.value,
+                           kd=_addr(self.kd), kd_capacity=len(self.kd))
+
+
 class _KernelTree:
     """A Tree as the kernel sees it: its arrays plus the k-d tree arrays."""
 
     def __init__(self, struct_type, sizes, tree: Tree, gains: np.ndarray, dt: float):
-        cap = len(tree.nodes)
         self.tree = tree
         for arr in (tree.nodes, tree.parent, tree.edges, tree.torques):
             assert arr.flags.c_contiguous
-        dim = tree.nodes.shape[1]
-        self.scaled = np.empty_like(tree.nodes)
-        self.order = np.empty(cap, dtype=np.int64)
-        blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
-        sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
-        blocks = blocks.value
-        self.points = np.empty((blocks * block_rows.value, dim))
-        self.perm = np.empty(blocks * block_rows.value, dtype=np.int64)
-        self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
-        self.c = struct_type(count=tree.count, capacity=cap, nodes=_addr(tree.nodes), parent=_addr(tree.parent),
-                             edges=_addr(tree.edges), torques=_addr(tree.torques), scaled=_addr(self.scaled),
-                             order=_addr(self.order), points=_addr(self.points), perm=_addr(self.perm),
-                             block_capacity=blocks, kd=_addr(self.kd), kd_capacity=len(self.kd), indexed=0,
-                             rebuild_at=0, root=-1, kd_used=0, blocks_used=0,
+        self._index = _IndexArrays(sizes, tree.nodes)
+        self.c = struct_type(count=tree.count, capacity=len(tree.nodes), parent=_addr(tree.parent),
+                             edges=_addr(tree.edges), torques=_addr(tree.torques), **self._index.fields,
+                             indexed=0, rebuild_at=0, root=-1, kd_used=0, blocks_used=0,
                              last_near=-1, last_target=-1,
                              gains=(_dbl * 6)(*gains), dt=dt)
 
@@ -124,9 +132,7 @@ class SearchKernel:
                               shoot_steps=variant.shoot_steps, shoot_iterations=variant.shoot_iterations,
                               shoot_radius=variant.shoot_radius, shoot_accept=variant.shoot_accept,
                               max_torque=_addr(self._max_torque))
-        sizes = getattr(model.lib, f"{model.robot.c_name}_search_sizes")
-        sizes.argtypes = [_ll, _p, _p, _p, _p]
-        sizes.restype = None
+        sizes = _sizes_fn(model)
         self.trees = [_KernelTree(CTree, sizes, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
         self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0,
                             stalled=0, shot_pair=(_ll * 2)(-1, -1))
@@ -174,6 +180,42 @@ class SearchKernel:
         return {"attempts": int(s.attempts), "rejected": int(s.rejected), "repeated_connections": int(s.repeats),
                 "stalled_connections": int(s.stalled), "connect_more": int(s.connect_more),
                 "biased_samples": int(s.biased), "shots": int(s.shots), "shots_accepted": int(s.shots_accepted)}
+
+
+def _sizes_fn(model: Model):
+    sizes = getattr(model.lib, f"{model.robot.c_name}_search_sizes")
+    sizes.argtypes = [_ll, _p, _p, _p, _p]
+    sizes.restype = None
+    return sizes
+
+
+def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: np.ndarray,
+                   bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each row of ``queries``, the nearest row of ``nodes`` (both unscaled nodes) closer than
+    ``bound`` in the search's metric (Eq. 21: Euclidean after scaling by ``scale``), by the
+    search kernel's k-d tree: (distances, inf where none is; indices, len(nodes) where none is),
+    as SciPy's ``cKDTree.query(..., distance_upper_bound=bound)`` returns them.  Exact ties go to
+    the lowest index."""
+    dim = model.node_size
+    nodes = np.ascontiguousarray(nodes, dtype=float)
+    queries = np.ascontiguousarray(queries, dtype=float)
+    scale = np.ascontiguousarray(scale, dtype=float)
+    if nodes.ndim != 2 or nodes.shape[1] != dim or queries.ndim != 2 or queries.shape[1] != dim \
+            or scale.shape != (dim,):
+        raise ValueError(f"nearest_within: expected nodes and queries of {dim} columns and {dim} scales, got "
+                         f"{nodes.shape}, {queries.shape} and {scale.shape}")
+    structs = _structs(dim)
+    _check_layout(model, structs)
+    index_arrays = _IndexArrays(_sizes_fn(model), nodes)
+    tree = structs[0](count=len(nodes), capacity=len(nodes), **index_arrays.fields, root=-1)
+    fn = model.lib[f"{model.robot.c_name}_nearest_within"]
+    fn.argtypes = [_p, _p, _p, _ll, _dbl, _p, _p]
+    fn.restype = None
+    index, dist = np.empty(len(queries), dtype=np.int64), np.empty(len(queries))
+    fn(ctypes.byref(tree), _addr(scale), _addr(queries), len(queries), float(bound), _addr(index), _addr(dist))
+    none = index < 0
+    dist[none], index[none] = np.inf, len(nodes)
+    return dist, index
 
 
 def solve_shooting(model: Model, x0: np.ndarray, target: np.ndarray, *, scale: np.ndarray, steps: int,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..path.connect import candidate_pairs
+from ..path.connect import candidate_bound, candidate_pairs
 from .context import SpatialContext, SpatialTipErrors
 from .search import SpatialSearchResult
 
@@ -55,9 +55,11 @@ def _embedding(nodes: np.ndarray) -> np.ndarray:
 
 
 def _candidate_pairs(result: SpatialSearchResult, count: int) -> list[tuple[int, int, float]]:
+    from scipy.spatial import cKDTree  # here: the planar plan, which needs none, imports this module
     t1, t2 = result.trees
-    return candidate_pairs(_embedding(t1.nodes[:len(t1)]), _embedding(t2.nodes[:len(t2)]), result.pair,
-                           result.distance, count)
+    d, j = cKDTree(_embedding(t1.nodes[:len(t1)])).query(_embedding(t2.nodes[:len(t2)]),
+                                                         distance_upper_bound=candidate_bound(result.distance))
+    return candidate_pairs(d, j, result.pair, result.distance, count)
 
 
 def _score(ctx: SpatialContext, err: SpatialTipErrors) -> tuple[bool, float]:

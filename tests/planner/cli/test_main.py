@@ -147,7 +147,7 @@ def test_a_closed_pipe_exits_1_quietly(monkeypatch):
 
 
 
-_HEAVY = ("scipy.spatial", "scipy.interpolate", "matplotlib", "casadi", "sympy", "dask", "ompl")
+_HEAVY = ("scipy", "matplotlib", "casadi", "sympy", "dask", "ompl")
 _IMPORTED_AFTER = """
 import sys
 from planner.cli.main import main
@@ -159,10 +159,10 @@ ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("plan_options, expected", [
-    (None, []),                                                               # the command line itself
-    (["--no-refine", "--no-plots"], ["scipy.interpolate", "scipy.spatial"]),  # the planner needs SciPy only
-    ([], ["casadi", "scipy.interpolate", "scipy.spatial"]),   # the refinement adds CasADi; the plots are drawn
-])                                                            # by the workers: no matplotlib in the command
+    (None, []),                             # the command line itself
+    (["--no-refine", "--no-plots"], []),    # a planar plan needs no SciPy (its spline and k-d tree are ours)
+    ([], ["casadi"]),                       # the refinement adds CasADi; the plots are drawn by the worker:
+])                                          # no matplotlib in the command
 def test_a_command_imports_only_what_it_uses(plan_options, expected, tmp_path):
     command = [] if plan_options is None else [
         "plan", str(ROOT / "params/scenarios/scenario_a.toml"), "--iterations", "300", "--seed", "2",

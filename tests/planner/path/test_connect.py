@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from planner.model import load_model
-from planner.path.connect import candidate_pairs, choose_connection, connected_path
+from planner.path.connect import candidate_bound, candidate_pairs, choose_connection, connected_path
 from planner.scenario import load_scenario
 from planner.search.result import TreeSearchResult
 from planner.search.space import StateSpace
@@ -105,11 +105,18 @@ def test_candidate_pairs_are_bounded_closest_first_without_chases():
                   [11.0, 0.0],         # a1 at 1.0: a chase too
                   [10.0, -1.5],        # a1 at 1.5
                   [10.0, 1.5 + 5e-8]])  # a1 at 1.5 + 5e-8: within 1e-7 of the pair before it
-    pairs = candidate_pairs(a, b, (0, 0), 1.0, count=10)
-    assert pairs == [(0, 0, 1.0), (1, 4, 1.5), (1, 1, 2.0)]
-    assert candidate_pairs(a, b, (0, 0), 1.0, count=2) == [(0, 0, 1.0), (1, 4, 1.5)]
+
+    def pairs(pair, distance, count):
+        d = np.linalg.norm(b[:, None] - a[None], axis=2)
+        j = np.argmin(d, axis=1)
+        nearest = d[np.arange(len(b)), j]
+        nearest[nearest >= candidate_bound(distance)] = np.inf
+        return candidate_pairs(nearest, j, pair, distance, count)
+
+    assert pairs((0, 0), 1.0, count=10) == [(0, 0, 1.0), (1, 4, 1.5), (1, 1, 2.0)]
+    assert pairs((0, 0), 1.0, count=2) == [(0, 0, 1.0), (1, 4, 1.5)]
     # The search's pair comes first even when the trees hold a closer one.
-    assert candidate_pairs(a, b, (1, 1), 2.0, count=3)[:2] == [(1, 1, 2.0), (0, 0, 1.0)]
+    assert pairs((1, 1), 2.0, count=3)[:2] == [(1, 1, 2.0), (0, 0, 1.0)]
 
 
 def _goal(tip, sat_range=(-1.0, 1.0)):

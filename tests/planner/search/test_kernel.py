@@ -15,6 +15,7 @@ import pytest
 from planner.model import load_model
 from planner.scenario import load_scenario, with_settings
 from planner.search import grow_birrt, grow_rrt
+from planner.search.kernel import nearest_within
 from planner.search.pep import find_peps
 from planner.search.reference import grow_birrt_reference, grow_rrt_reference
 from planner.search.variants import PAPER, VARIANTS, ConnectVariant
@@ -180,3 +181,41 @@ def test_plain_c_distances_grow_the_same_trees(tmp_path, monkeypatch):
     runs = [grow_birrt(m, sc, CompiledChecker(m, checker.reference), com, peps, np.random.default_rng(8),
                        iterations=1500) for m in (model, plain)]
     _same_trees(*runs)
+
+
+def test_nearest_within_finds_the_nearest_node_inside_the_bound():
+    """The k-d tree's bounded nearest-node query (the tree connection's close pairs) against
+    SciPy's cKDTree and against brute force."""
+    from scipy.spatial import cKDTree
+    model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
+    rng = np.random.default_rng(5)
+    dim = model.node_size
+    for trial in range(40):
+        nodes = rng.normal(size=(int(rng.integers(1, 2500)), dim))
+        queries = rng.normal(size=(int(rng.integers(0, 300)), dim))
+        queries[::2] = nodes[rng.integers(0, len(nodes), len(queries[::2]))] + 1e-3 * rng.normal(size=(1, dim))
+        scale, bound = rng.uniform(0.3, 3.0, dim), 10 ** rng.uniform(-2.5, 0.5)
+        d, j = nearest_within(model, nodes, queries, scale, bound)
+        oracle_d, oracle_j = cKDTree(nodes * scale).query(queries * scale, distance_upper_bound=bound)
+        np.testing.assert_array_equal(j, oracle_j)
+        np.testing.assert_allclose(d, oracle_d, rtol=1e-15)
+        brute = np.linalg.norm((queries[:, None] - nodes[None]) * scale, axis=2)
+        inside = brute.min(axis=1) < bound
+        np.testing.assert_array_equal(np.isfinite(d), inside)
+        np.testing.assert_array_equal(j[inside], brute[inside].argmin(axis=1))
+
+
+def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input():
+    model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
+    dim, ones = model.node_size, np.ones(model.node_size)
+    nodes = np.zeros((50, dim))
+    nodes[[7, 20, 33]] = 1.0                 # three equally near the query
+    d, j = nearest_within(model, nodes, np.full((1, dim), 1.5), ones, 10.0)
+    assert j[0] == 7 and d[0] == pytest.approx(0.5 * np.sqrt(dim))
+    d, j = nearest_within(model, nodes, np.full((1, dim), 9.0), ones, 1.0)      # none within the bound
+    assert j[0] == len(nodes) and d[0] == np.inf
+    d, j = nearest_within(model, np.zeros((0, dim)), np.zeros((2, dim)), ones, 1.0)
+    assert list(j) == [0, 0] and np.all(np.isinf(d))
+    assert nearest_within(model, nodes, np.zeros((0, dim)), ones, 1.0)[0].shape == (0,)
+    with pytest.raises(ValueError, match=f"{dim} columns"):
+        nearest_within(model, nodes[:, :2], nodes, ones, 1.0)
