@@ -55,7 +55,7 @@ def _embedding(nodes: np.ndarray) -> np.ndarray:
 
 
 def _candidate_pairs(result: SpatialSearchResult, count: int) -> list[tuple[int, int, float]]:
-    from scipy.spatial import cKDTree  # here: the planar plan, which needs none, imports this module
+    from scipy.spatial import cKDTree  # here: planner.api imports this module for planar users too
     t1, t2 = result.trees
     d, j = cKDTree(_embedding(t1.nodes[:len(t1)])).query(_embedding(t2.nodes[:len(t2)]),
                                                          distance_upper_bound=candidate_bound(result.distance))

@@ -14,7 +14,6 @@ import numpy as np
 
 from ..model import Model
 from ..path.verify import judge
-from ..path.verify_reference import integrate_pieces, joint_motion
 from .quaternion import quat_angle, quat_rate, quat_rotate
 from .timing import SpatialTrajectory
 
@@ -34,6 +33,8 @@ SPATIAL_TOLERANCES = {
 def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: float = 1e-10,
                           atol: float = 1e-10) -> dict:
     """The full equations driven by the plan's torques; the deviations and momenta (a dict)."""
+    # here: planner.api imports this module for planar users too, who need no SciPy
+    from ..path.verify_reference import integrate_pieces, joint_motion
     n = model.n
     inverse, full_fd = model.fn["inverse_dynamics"], model.fn["full_forward_dynamics"]
     motion, zero = joint_motion(traj.spline), np.zeros(3)

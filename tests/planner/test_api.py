@@ -81,3 +81,16 @@ def test_plan_refuses_a_start_in_collision_with_invalid_start_error(tmp_path):
     path.write_text(text.replace("margin = 0.02", "margin = 0.05"))    # the start's link 3 is 0.021 m off
     with pytest.raises(api.InvalidStartError, match=r"tight\.toml: key 'start\.joints_deg'"):
         api.plan(path, **ARGS)
+
+
+def test_importing_the_api_imports_no_scipy_matplotlib_or_casadi():
+    """A library user pays for what a plan uses: a planar plan needs none of these to be
+    imported up front (the refinement imports CasADi, the plots matplotlib, when they run)."""
+    import subprocess
+    import sys
+    code = ("import sys, planner.api; "
+            "print(sorted(m for m in ('scipy', 'matplotlib', 'casadi', 'sympy', 'dask') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[2])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["[]"]
