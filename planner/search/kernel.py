@@ -204,6 +204,8 @@ def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: 
             or scale.shape != (dim,):
         raise ValueError(f"nearest_within: expected nodes and queries of {dim} columns and {dim} scales, got "
                          f"{nodes.shape}, {queries.shape} and {scale.shape}")
+    if not (np.isfinite(nodes).all() and np.isfinite(queries).all() and np.isfinite(scale).all()):
+        raise ValueError("nearest_within: nodes, queries and scales must be finite")
     structs = _structs(dim)
     _check_layout(model, structs)
     index_arrays = _IndexArrays(_sizes_fn(model), nodes)

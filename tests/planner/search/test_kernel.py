@@ -219,3 +219,7 @@ def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input()
     assert nearest_within(model, nodes, np.zeros((0, dim)), ones, 1.0)[0].shape == (0,)
     with pytest.raises(ValueError, match=f"{dim} columns"):
         nearest_within(model, nodes[:, :2], nodes, ones, 1.0)
+    bad = nodes.copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        nearest_within(model, bad, nodes, ones, 1.0)
