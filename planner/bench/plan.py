@@ -35,6 +35,7 @@ from ..pipeline import STAGES, plan
 from ..progress import ProgressBar
 from ..resources import check_plan_resources
 from ..scenario import apply_overrides, load_scenario, with_settings
+from ..scenario_spatial import load_any_scenario
 from ..search.extend import PVMExtender, PVMLaneExtender
 from ..search.space import StateSpace
 
@@ -120,6 +121,9 @@ def run_plan_benchmark(scenario, *, iterations: int, seeds: int, first_seed: int
     (SpecError names the file or option and key)."""
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise UserError(f"--seeds: an integer >= 1 expected, got {seeds!r}")
+    if load_any_scenario(scenario).kind == "spatial":
+        raise UserError(f"{scenario}: a spatial scenario; bench-plan times planar plans only "
+                        "(spacerrt plan prints a spatial plan's stage times)")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UserError(f"--workers: an integer >= 1 expected, got {workers!r}")
     for seed in (first_seed, first_seed + seeds - 1):

@@ -58,3 +58,12 @@ def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_t
     states, torques = calls[0]
     assert states.shape == (FLOOR_NODES, 4, 8) and torques.shape == (FLOOR_NODES, 3)
     assert made == ["PVMLaneExtender" if overrides else "PVMExtender"]
+
+
+def test_a_spatial_scenario_is_refused_with_what_to_use_instead():
+    from planner.errors import UserError
+    lines = []
+    with pytest.raises(UserError, match="spatial_handle.toml: a spatial scenario; bench-plan times planar plans only"):
+        run_plan_benchmark(SCENARIO_A.parent / "spatial_handle.toml", iterations=100, seeds=1,
+                           out=lines.append)
+    assert lines == []
