@@ -206,6 +206,8 @@ def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: 
                          f"{nodes.shape}, {queries.shape} and {scale.shape}")
     if not (np.isfinite(nodes).all() and np.isfinite(queries).all() and np.isfinite(scale).all()):
         raise ValueError("nearest_within: nodes, queries and scales must be finite")
+    if not float(bound) >= 0.0:
+        raise ValueError(f"nearest_within: expected a bound >= 0 (inf for none), got {bound!r}")
     structs = _structs(dim)
     _check_layout(model, structs)
     index_arrays = _IndexArrays(_sizes_fn(model), nodes)

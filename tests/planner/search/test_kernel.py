@@ -223,3 +223,7 @@ def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input()
     bad[3, 1] = np.nan
     with pytest.raises(ValueError, match="finite"):
         nearest_within(model, bad, nodes, ones, 1.0)
+    for bound in (-1.0, np.nan):
+        with pytest.raises(ValueError, match="bound >= 0"):
+            nearest_within(model, nodes, nodes, ones, bound)
+    assert np.all(nearest_within(model, nodes, nodes, ones, np.inf)[1] < len(nodes))     # inf: no bound
