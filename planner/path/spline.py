@@ -6,9 +6,12 @@ Why not SciPy's ``CubicSpline(x, y, bc_type="clamped")``, which this computes: i
 system.  The doubles are the same: the slopes come from the same tridiagonal system, solved by
 the elimination of LAPACK's ``dgtsv`` (partial pivoting, which interchanges rows where a knot
 interval exceeds the pivot), and the polynomials are evaluated term by term in the same order.
-tests/planner/path/test_spline.py holds them equal to SciPy's bit for bit.
+tests/planner/path/test_spline.py holds them equal to SciPy's bit for bit on x86-64, where SciPy
+and its LAPACK are built without fused multiply-adds (elsewhere, within rounding).
 """
 from __future__ import annotations
+
+import numbers
 
 import numpy as np
 
@@ -22,7 +25,9 @@ class ClampedSpline:
     layout of SciPy's ``PPoly``).  Outside [x[0], x[-1]] the end pieces are extended."""
 
     def __init__(self, x, y):
-        x = np.asarray(x, dtype=float)
+        if np.iscomplexobj(x) or np.iscomplexobj(y):
+            raise ValueError("spline knots and points must be real")
+        x = np.array(x, dtype=float)            # a copy: the caller may change its array afterwards
         y = np.asarray(y, dtype=float)
         if x.ndim != 1 or len(x) < 2:
             raise ValueError(f"spline knots: expected a 1-D array of at least 2 times, got shape {x.shape}")
@@ -37,16 +42,16 @@ class ClampedSpline:
         slope = np.diff(y, axis=0) / dxr
         columns = int(np.prod(y.shape[1:]))
         s = _clamped_slopes(dx, slope.reshape(len(dx), columns)).reshape(y.shape)
-        t = (s[:-1] + s[1:] - 2 * slope) / dxr
+        excess = (s[:-1] + s[1:] - 2 * slope) / dxr        # the end slopes' excess over the chord's, per second
         self.x = x
-        self.c = np.stack((t / dxr, (slope - s[:-1]) / dxr - t, s[:-1], y[:-1]))
+        self.c = np.stack((excess / dxr, (slope - s[:-1]) / dxr - excess, s[:-1], y[:-1]))
         # (pieces, 4, columns): one gather per evaluation fetches a piece's four coefficients
         self._by_piece = np.ascontiguousarray(self.c.reshape(4, len(dx), columns).transpose(1, 0, 2))
 
     def __call__(self, t, nu: int = 0) -> np.ndarray:
         """The spline's ``nu``-th derivative at the times ``t`` (any shape): shape t.shape +
         trailing; NaN where t is NaN."""
-        if int(nu) != nu or nu < 0:
+        if not isinstance(nu, numbers.Integral) or isinstance(nu, bool) or nu < 0:
             raise ValueError(f"spline derivative order: expected an integer >= 0, got {nu!r}")
         t = np.asarray(t, dtype=float)
         flat = t.ravel()

@@ -13,7 +13,7 @@ from ..model import Model
 from ..scenario import Scenario
 from ..validity import CompiledChecker
 from .extend import PVMExtender, TorquePermutationExtender
-from .kernel import SearchKernel
+from .kernel import SearchKernel, nearest_within
 from .result import TreeSearchResult, search_start
 from .space import StateSpace
 from .tree import Tree
@@ -47,8 +47,10 @@ def start_birrt(model: Model, scenario: Scenario, peps, iterations: int | None):
     """Both trees and the closest pair before the first iteration."""
     iterations, space, start, substeps = search_start(model, scenario, iterations)
     trees = [Tree(space, start, iterations, substeps, +1), Tree(space, peps, iterations, substeps, -1)]
-    d0, j0 = trees[1].nearest(start[None, :])
-    return iterations, space, trees, (0, int(j0[0])), float(d0[0])
+    # The kernel's own query (its k-d tree, its sums): the Python forest would import SciPy's for
+    # a few hundred PEPs, and nothing else in a compiled search needs SciPy.
+    d0, j0 = nearest_within(model, trees[1].nodes[:len(trees[1])], start[None, :], space.scale, np.inf)
+    return iterations, space, trees, (0, int(j0[0]) if np.isfinite(d0[0]) else -1), float(d0[0])
 
 
 def grow_birrt(model: Model, scenario: Scenario, checker: CompiledChecker, com: np.ndarray,

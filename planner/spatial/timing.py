@@ -29,7 +29,7 @@ class SpatialTrajectory:
     sat_position: np.ndarray    # (T, 3)
     tip: np.ndarray             # (T, 7) position, quaternion (sign continuous)
     torque: np.ndarray          # (T, n) from inverse dynamics
-    spline: ClampedSpline         # q(t), for the verification's continuous torque
+    spline: ClampedSpline       # q(t), for the verification's continuous torque
 
     @property
     def configs(self) -> np.ndarray:

@@ -158,14 +158,15 @@ print(sorted(m for m in {heavy!r} if m in sys.modules))
 ROOT = Path(__file__).resolve().parents[3]
 
 
-@pytest.mark.parametrize("plan_options, expected", [
-    (None, []),                             # the command line itself
-    (["--no-refine", "--no-plots"], []),    # a planar plan needs no SciPy (its spline and k-d tree are ours)
-    ([], ["casadi"]),                       # the refinement adds CasADi; the plots are drawn by the worker:
-])                                          # no matplotlib in the command
-def test_a_command_imports_only_what_it_uses(plan_options, expected, tmp_path):
+@pytest.mark.parametrize("scenario, plan_options, expected", [
+    (None, None, []),                                   # the command line itself
+    ("scenario_a", ["--no-refine", "--no-plots"], []),  # a planar plan needs no SciPy (its spline and k-d tree
+    ("scenario_c", ["--no-refine", "--no-plots"], []),  # are ours), even with hundreds of PEPs (C has 504)
+    ("scenario_a", [], ["casadi"]),                     # the refinement adds CasADi; the plots are drawn by the
+])                                                      # worker: no matplotlib in the command
+def test_a_command_imports_only_what_it_uses(scenario, plan_options, expected, tmp_path):
     command = [] if plan_options is None else [
-        "plan", str(ROOT / "params/scenarios/scenario_a.toml"), "--iterations", "300", "--seed", "2",
+        "plan", str(ROOT / f"params/scenarios/{scenario}.toml"), "--iterations", "300", "--seed", "2",
         "--out", str(tmp_path / "out"), *plan_options]
     proc = subprocess.run([sys.executable, "-c", _IMPORTED_AFTER.format(heavy=_HEAVY), *command], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)

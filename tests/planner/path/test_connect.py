@@ -191,3 +191,31 @@ def test_a_single_tree_result_has_no_candidates(setup):
     validator = Validator()
     path, info = choose_connection(model, TreeSearchResult([t1], (a1, -1), 0.3), validator, com, _goal((0, 0, 0)))
     assert info == {"candidates": 0} and not validator.seen and path.split == len(path.q)
+
+
+def test_the_candidate_pairs_of_a_search_are_its_trees_pairs_in_the_metric(setup):
+    """Each tree-2 node with its nearest tree-1 node in the scaled metric, against SciPy's cKDTree
+    on the scaled rows (the trees not swapped, the metric's scale applied)."""
+    from scipy.spatial import cKDTree
+
+    from planner.path.connect import _candidate_pairs
+    from planner.search import grow_birrt
+    from planner.search.pep import find_peps
+    from planner.validity import CompiledChecker
+    from planner.validity.reference import CollisionChecker
+    sc, model, _, com = setup
+    reference = CollisionChecker(sc.robot, sc.obstacles, sc.margin)
+    peps = find_peps(model, sc, reference, com, sc.settings).nodes
+    result = grow_birrt(model, sc, CompiledChecker(model, reference), com, peps, np.random.default_rng(4),
+                        iterations=1500)
+    t1, t2 = result.trees
+    # The paper's metric weighs every coordinate 1; other weights must reach the query too.
+    weighted = StateSpace.for_scenario(sc, zeta=(1.0, 2.0, 3.0, 0.5))
+    t1.space = t2.space = weighted
+    d, j = cKDTree(weighted.scaled(t1.nodes[:len(t1)])).query(weighted.scaled(t2.nodes[:len(t2)]),
+                                                              distance_upper_bound=candidate_bound(result.distance))
+    expected = candidate_pairs(d, j, result.pair, result.distance, 64)
+    ours = _candidate_pairs(model, result, 64)
+    assert len(ours) == len(expected) > 8
+    assert [p[:2] for p in ours] == [p[:2] for p in expected]
+    np.testing.assert_allclose([p[2] for p in ours], [p[2] for p in expected], rtol=1e-14)

@@ -212,6 +212,11 @@ def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input()
     nodes[[7, 20, 33]] = 1.0                 # three equally near the query
     d, j = nearest_within(model, nodes, np.full((1, dim), 1.5), ones, 10.0)
     assert j[0] == 7 and d[0] == pytest.approx(0.5 * np.sqrt(dim))
+    mirrored = np.zeros((100, dim))        # two subtrees exactly as near: the lower index must still win
+    mirrored[:50, 0] = 1.0 + 0.1 * np.arange(50)
+    mirrored[50:, 0] = -1.0 - 0.1 * np.arange(50)
+    assert nearest_within(model, mirrored, np.zeros((1, dim)), ones, 10.0)[1][0] == 0
+    assert nearest_within(model, mirrored[::-1].copy(), np.zeros((1, dim)), ones, 10.0)[1][0] == 49
     d, j = nearest_within(model, nodes, np.full((1, dim), 9.0), ones, 1.0)      # none within the bound
     assert j[0] == len(nodes) and d[0] == np.inf
     d, j = nearest_within(model, np.zeros((0, dim)), np.zeros((2, dim)), ones, 1.0)
