@@ -25,7 +25,7 @@ from .path.delivery import Candidate, Delivery, deliver, max_torque_fraction
 from .path.postprocess import SmoothedPath, round_path_corners, smooth_stage
 from .path.timing import Trajectory
 from .path.verify import judge, simulate_full
-from .progress import ProgressBar
+from .progress import search_bar
 from .refine import refine_path
 from .report import (
     ConnectionInfo,
@@ -216,7 +216,7 @@ def _search(ctx: PlanningContext, entry: registry.PlannerEntry, progress: bool) 
     s = ctx.settings
     t0 = time.perf_counter()
     rng = np.random.default_rng(s.seed)
-    bar = _progress_bar(s.iterations, ctx.scenario.name, s.planner) if progress else None
+    bar = search_bar(s.iterations, ctx.scenario.name, s.planner) if progress else None
     callback = None if bar is None else (lambda k, d: (bar.update(k), bar.set_postfix(distance=f"{d:.4f}",
                                                                                        refresh=False)))
     peps, summary = np.zeros((0, ctx.model.node_size)), None
@@ -301,7 +301,3 @@ def _search_info(found: _Search) -> SearchInfo:
     extra = {k: v for k, v in stats.items() if k in known and k not in ("propagations", "time_to_solution_s")}
     return SearchInfo(propagations=propagations, propagations_per_s=propagations / tree_s if tree_s > 0 else math.nan,
                       time_to_solution_s=stats.get("time_to_solution_s", found.seconds), **extra)
-
-
-def _progress_bar(total: int, name: str, planner: str):
-    return ProgressBar(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)

@@ -8,10 +8,16 @@ from __future__ import annotations
 
 from tqdm import tqdm
 
-__all__ = ["ProgressBar"]
+__all__ = ["ProgressBar", "search_bar"]
 
 
 class ProgressBar(tqdm):
     """A tqdm bar that starts no monitor thread (same arguments as :class:`tqdm.tqdm`)."""
 
     monitor_interval = 0
+
+
+def search_bar(total: int, name: str, planner: str) -> ProgressBar:
+    """The bar of a tree search of ``total`` iterations (scenario ``name``, ``planner``): planar
+    and spatial plans show the same one."""
+    return ProgressBar(total=total, desc=f"{name} {planner}", unit="it", unit_scale=True, leave=False, disable=None)

@@ -216,8 +216,8 @@ def _execute(config: CampaignConfig, scenarios: dict, todo: list[RunSpec], out: 
     robot_files = tuple(RobotFile.read(path) for path in sorted(robots))
     for robot in robot_files:      # loaded here first: a stale model is rebuilt once, before any worker starts
         model_for(robot)
-    bar = ProgressBar(total=len(todo), desc="bench", unit="run", disable=None if progress else True, dynamic_ncols=True,
-               file=sys.stderr)
+    bar = ProgressBar(total=len(todo), desc="bench", unit="run", disable=None if progress else True,
+                      dynamic_ncols=True, file=sys.stderr)
     note = bar.write if progress else log
     label = backend.label if backend is not None else "process pool"
 

@@ -15,7 +15,7 @@ from modelgen.spec import SpecError
 
 from .. import registry
 from ..model import Model, load_model
-from ..progress import ProgressBar
+from ..progress import search_bar
 from ..report import ConnectionInfo, PlanStatus, SearchInfo, TimingInfo, from_dict
 from ..resources import check_plan_resources
 from ..scenario import with_plan_arguments
@@ -120,8 +120,7 @@ def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = 
     s = scenario.settings
     t0 = time.perf_counter()
     peps = find_spatial_peps(model, scenario, ctx.search_checker.reference, ctx.com)
-    bar = ProgressBar(total=s.iterations, desc=f"{scenario.name} {s.planner}", unit="it", unit_scale=True, leave=False,
-               disable=None) if progress else None
+    bar = search_bar(s.iterations, scenario.name, s.planner) if progress else None
     try:
         entry = registry.get(s.planner)
         found = entry.spatial_search_function()(ctx, SpatialSpace.for_scenario(scenario), peps.nodes,

@@ -35,7 +35,7 @@ def run_simulations(scenario, planned, options: SimulationOptions, *, runs: int,
     jobs = [(scenario, robot, planned, options, seed, i) for i in range(1, runs + 1)]
     results = []
     with ProgressBar(total=runs, desc="simulate", unit="run", disable=None if progress else True, leave=False,
-              file=sys.stderr) as bar:
+                     file=sys.stderr) as bar:
         def finished(job, result):
             results.append(result)
             bar.update(1)
