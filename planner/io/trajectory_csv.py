@@ -82,13 +82,21 @@ def read_rows(path: Path | str, expected: list[str], n: int,
     path = Path(path)
     if path.is_dir():
         raise TrajectoryFileError(path, "<file>", "a trajectory CSV file; this is a folder")
+    rows, start = [], 1             # start: the file line of the row being read
     try:
         with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+            reader = csv.reader(fh)
+            for row in reader:
+                rows.append(row)
+                start = reader.line_num + 1
     except OSError as exc:
         raise TrajectoryFileError(path, "<file>", f"a readable trajectory CSV file ({exc.strerror})") from None
-    except (UnicodeDecodeError, csv.Error) as exc:
+    except UnicodeDecodeError as exc:
         raise TrajectoryFileError(path, "<file>", f"a CSV text file ({exc})") from None
+    except csv.Error as exc:
+        # A stray double quote opens a quoted field that runs on to the end of the file.
+        raise TrajectoryFileError(path, f"line {start}", f"a CSV row of numbers; the row from here does not "
+                                                         f"parse ({exc}; an unclosed quote?)") from None
     if not rows:
         raise TrajectoryFileError(path, "line 1", f"a header {','.join(expected)}[,...]; the file is empty")
     header = [h.strip() for h in rows[0]]

@@ -116,6 +116,16 @@ def test_a_bad_row_is_named_by_its_line(tmp_path, row, fragments):
     refused(path, 2, *fragments)
 
 
+def test_a_stray_quote_is_named_by_the_line_of_its_row(tmp_path):
+    """A lone double quote opens a quoted field that runs on to the end of the file; the csv
+    module then fails far from it (here on its field limit), and the error names where that row
+    starts."""
+    path = tmp_path / "t.csv"
+    rows = "".join(f"{k},0,0,0,0,0,0,0,0\n" for k in range(20000))
+    path.write_text(f"{HEADER_2}\n0,0,0,0,0,0,0,0,0\n\"{rows}")
+    refused(path, 2, "line 3", "the row from here does not parse", "field larger than field limit", "unclosed quote")
+
+
 def test_fewer_than_two_samples_are_refused(tmp_path):
     path = tmp_path / "t.csv"
     path.write_text(f"{HEADER_2}\n0,0,0,0,0,0,0,0,0\n\n")
