@@ -12,7 +12,7 @@ from modelgen.spec import Robot, SpecError, TableReader, check_name, is_finite_n
 from .registry import DEFAULT_PLANNER, planner_names
 
 __all__ = ["Obstacle", "Goal", "Start", "PlannerSettings", "Scenario", "load_scenario",
-           "apply_overrides", "with_settings", "setting_help", "with_plan_arguments"]
+           "apply_overrides", "with_settings", "setting_help", "with_plan_arguments", "SPATIAL_PVM_ARITHMETIC"]
 
 
 def _setting(default, doc: str):
@@ -52,9 +52,10 @@ class PlannerSettings:
     g1: float = _setting(0.5, "pseudo-velocity gain (1/s), Eq. 22")
     gu: float = _setting(1.5, "torque gain (1/s with inertia scaling, else N m s / rad), Eq. 24")
     torque_scaling: str = _setting("inertia", "'inertia': u = Gu H* (rate error); 'none': u = Gu (rate error), Eq. 24")
-    pvm_arithmetic: str = _setting("scalar", "'scalar': the PVM extension in the generated extend_pvm; 'lanes': in "
-                                             "SIMD lanes, both trees' random-seed steps in one call (faster; the "
-                                             "trees differ by rounding; the PVM planners of planar robots)")
+    pvm_arithmetic: str = _setting("lanes", "'lanes': the PVM extension in SIMD lanes, both trees' random-seed steps "
+                                            "in one call (planar robots; a spatial robot's default and only value "
+                                            "is 'scalar'); 'scalar': in the generated extend_pvm (the trees differ "
+                                            "by rounding)")
     connect_every: int = _setting(5, "k: every k-th iteration a tree grows toward the other's closest node")
     connect_min_progress: float = _setting(1e-3, "a connection step's node is dropped unless it gets this fraction "
                                                  "closer to its target")
@@ -211,10 +212,14 @@ def with_settings(scenario: Scenario, values: dict, source: str = "plan()") -> S
     return dataclasses.replace(scenario, settings=settings)
 
 
+SPATIAL_PVM_ARITHMETIC = "scalar"
+"""A spatial robot's ``pvm_arithmetic``, its default and only value: its extension has no lane version."""
+
+
 def check_settings_for_robot(path, kind: str, s: PlannerSettings) -> None:
     """SpecError for a setting the robot's kind ("planar" or "spatial") cannot honour: the PVM in
     SIMD lanes is the planar models' (modelgen/lanes.py); a spatial extension has no lane version."""
-    if kind == "spatial" and s.pvm_arithmetic != "scalar":
+    if kind == "spatial" and s.pvm_arithmetic != SPATIAL_PVM_ARITHMETIC:
         raise SpecError(path, "planner.pvm_arithmetic", f"'scalar' for a spatial robot (its extension has no lane "
                                                         f"version); got {s.pvm_arithmetic!r}")
 

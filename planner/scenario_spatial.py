@@ -16,7 +16,13 @@ import numpy as np
 from modelgen.spatial_spec import SpatialRobot, rpy_matrix
 from modelgen.spec import SpecError, TableReader, check_name, load_robot, read_toml
 
-from .scenario import PlannerSettings, check_settings_for_robot, load_scenario, settings_from_table
+from .scenario import (
+    SPATIAL_PVM_ARITHMETIC,
+    PlannerSettings,
+    check_settings_for_robot,
+    load_scenario,
+    settings_from_table,
+)
 from .spatial.quaternion import quat_angle
 
 __all__ = ["BoxObstacle", "SphereObstacle", "SpatialStart", "SpatialGoal", "SpatialScenario",
@@ -195,8 +201,9 @@ def load_spatial_scenario(path: Path | str) -> SpatialScenario:
     margin = c.number("margin", nonnegative=True)
     c.done()
     obstacles = _obstacles(path, root)
-    settings = settings_from_table(path, root.sub("planner"), PlannerSettings()) if root.has("planner") \
-        else (root.raw("planner", "", default=None), PlannerSettings())[1]
+    base = PlannerSettings(pvm_arithmetic=SPATIAL_PVM_ARITHMETIC)
+    settings = settings_from_table(path, root.sub("planner"), base) if root.has("planner") \
+        else (root.raw("planner", "", default=None), base)[1]
     check_settings_for_robot(path, "spatial", settings)
     root.done()
     return SpatialScenario(name=name, path=str(path), robot=robot, duration=duration, start=start, goal=goal,

@@ -120,7 +120,8 @@ def test_a_portable_planar_build_grows_the_same_trees(repository_models, tmp_pat
     native = repository_models["cbk_pan_planar_3dof"]
     portable = portable_build(native, "cbk_pan_planar_3dof", "cbk-pan-planar-3dof", tmp_path, monkeypatch)
     assert not set(NATIVE_FLAGS) & built_with(portable)
-    for settings in ({}, {"pvm_arithmetic": "lanes"}):     # the PVM in lanes: AVX2's 4 doubles against SSE2's 2
+    for settings in ({"pvm_arithmetic": "scalar"}, {}):   # the PVM in lanes (the default): AVX2's 4 doubles
+                                                            # against SSE2's 2
         runs = [plan(REPO / "params" / "scenarios" / "scenario_a.toml", iterations=3000, seed=4, model=m,
                      smooth=False, refine=False, verify=False, settings=settings) for m in (native, portable)]
         a, b = (r.search for r in runs)

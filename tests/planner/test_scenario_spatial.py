@@ -148,3 +148,16 @@ def test_spatial_peps_reach_the_goal_pose(setup):
         assert quaternion_angle(e, sc.start.sat_quat) <= sc.goal.satellite_max_tilt + 1e-12
         assert checker.valid_states(e, sm.sat_position(e, q, com), sm.joint_positions(e, q, com), q)[0]
         assert np.all(node[4 + n:] == 0)
+
+
+def test_a_spatial_scenario_takes_the_scalar_pvm_by_default_and_a_planar_one_the_lanes(setup, tmp_path):
+    """The PVM in SIMD lanes is the default where there is lane code (planar models); a spatial
+    extension has none, so a spatial scenario's default (and only value) is the scalar one, with
+    a [planner] table or without."""
+    from planner.scenario import load_scenario
+
+    assert setup[0].settings.pvm_arithmetic == "scalar"
+    with_table = tmp_path / "with_table.toml"
+    with_table.write_text(SCENARIO.replace("[start]", "[planner]\niterations = 500\n[start]", 1))
+    assert load_spatial_scenario(with_table).settings.pvm_arithmetic == "scalar"
+    assert load_scenario(REPO / "params" / "scenarios" / "scenario_a.toml").settings.pvm_arithmetic == "lanes"

@@ -40,11 +40,11 @@ def test_summary_ratios_are_the_search_time_over_the_floors():
     assert "ratio" in lines[-1] and "from the start at rest" in lines[-1]
 
 
-@pytest.mark.parametrize("overrides, extensions", [((), 2), (["pvm_arithmetic=lanes"], 4)])
+@pytest.mark.parametrize("overrides, extensions", [(["pvm_arithmetic=scalar"], 2), ((), 4)])
 def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_them(monkeypatch, overrides,
                                                                                    extensions):
-    """Two extend_pvm; with the PVM in lanes one group of SR_LANES (4) extensions, the cost the
-    search pays for its two.  The timer is replaced: the arithmetic is checked, not a speed."""
+    """Two extend_pvm with the scalar PVM; in lanes (the default) one group of SR_LANES (4)
+    extensions, the cost the search pays for its two.  The timer is replaced: the arithmetic is checked, not a speed."""
     from planner.bench import plan as bench_plan
 
     calls, made = [], []
@@ -57,7 +57,7 @@ def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_t
         extensions / FLOOR_NODES * 1e6)
     states, torques = calls[0]
     assert states.shape == (FLOOR_NODES, 4, 8) and torques.shape == (FLOOR_NODES, 3)
-    assert made == ["PVMLaneExtender" if overrides else "PVMExtender"]
+    assert made == ["PVMExtender" if overrides else "PVMLaneExtender"]
 
 
 def test_a_spatial_scenario_is_refused_with_what_to_use_instead():

@@ -26,8 +26,14 @@ ROOT = Path(__file__).resolve().parents[3]
 CASES = [("scenario_a", "pvm", 1500), ("scenario_b", "pvm", 1500), ("scenario_b", "torque", 300)]
 
 
+SCALAR = {"pvm_arithmetic": "scalar"}
+LANES = {"pvm_arithmetic": "lanes"}
+
+
 def _setup(name):
-    sc = load_scenario(ROOT / "params" / "scenarios" / f"{name}.toml")
+    """The scenario with the PVM extension in the generated extend_pvm (scalar; the default is in
+    SIMD lanes, which the tests of LANES cover), its model, checker, CoM and PEPs."""
+    sc = with_settings(load_scenario(ROOT / "params" / "scenarios" / f"{name}.toml"), SCALAR, "test")
     model = load_model(sc.robot.path)
     reference = CollisionChecker(sc.robot, sc.obstacles, sc.margin)
     com = model.system_com(sc.start.sat_angle, np.array(sc.start.joints))
@@ -108,9 +114,6 @@ def test_rrt_kernel_grows_the_reference_tree(name):
     assert k == len(b) > 1
     for name_ in ("nodes", "parent", "edges", "torques"):
         assert np.array_equal(getattr(a, name_)[:k], getattr(b, name_)[:k]), name_
-
-
-LANES = {"pvm_arithmetic": "lanes"}
 
 
 @pytest.mark.parametrize("name,variant", [("scenario_a", PAPER), ("scenario_b", VARIANTS["birrt-connect"])])
