@@ -252,9 +252,12 @@ def from_dict(cls, data):
     if issubclass(cls, enum.Enum):
         return cls(data)
     hints = typing.get_type_hints(cls)
+    absent = getattr(cls, "ABSENT_MEANS", {})
     values = {}
     for f in dataclasses.fields(cls):
         if f.name not in data:
+            if f.name in absent:        # an older record: what it used, not today's default
+                values[f.name] = absent[f.name]
             continue            # the default applies (a missing field without one raises below)
         inner = _dataclass_of(hints[f.name])
         value = data[f.name]

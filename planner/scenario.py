@@ -6,6 +6,7 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 from modelgen.spec import Robot, SpecError, TableReader, check_name, is_finite_number, load_robot, read_toml, shown
 
@@ -80,6 +81,10 @@ class PlannerSettings:
     ompl_budget: float = _setting(10.0, "s: wall-clock budget of an OMPL planner's search, PEPs included")
     ompl_max_propagations: int = _setting(0, "an OMPL planner's search stops after this many propagations instead "
                                              "of at the budget (deterministic); 0: at the budget")
+
+    ABSENT_MEANS: ClassVar[dict] = {"pvm_arithmetic": "scalar"}
+    """Settings whose default is not what a report or campaign run written before the setting
+    existed used: such a record is read with these values (every earlier PVM ran scalar)."""
 
     def replace(self, **changes) -> "PlannerSettings":
         return dataclasses.replace(self, **changes)

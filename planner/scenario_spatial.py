@@ -90,7 +90,7 @@ class SpatialScenario:
     goal: SpatialGoal
     margin: float
     obstacles: tuple
-    settings: PlannerSettings = field(default_factory=PlannerSettings)
+    settings: PlannerSettings = field(default_factory=lambda: PlannerSettings(pvm_arithmetic=SPATIAL_PVM_ARITHMETIC))
     kind = "spatial"
 
 

@@ -1,11 +1,12 @@
 """A campaign folder's manifest (``campaign.json``): what its stored runs depend on (the
-fingerprint: scenario and robot hashes, setting overrides, smoothing, refinement, the OMPL budget
-and the swept keys) and one entry
+fingerprint: scenario and robot hashes, setting overrides, each scenario's planner settings as its
+runs use them, smoothing, refinement, the OMPL budget and the swept keys) and one entry
 per session (command, machine, commit, date, runs computed).  A campaign whose fingerprint
 differs from the stored one is refused rather than mixed into the same folder, and a folder that
 is neither empty nor a campaign is refused before anything is written."""
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import hashlib
 import json
@@ -16,8 +17,8 @@ from pathlib import Path
 
 from ..io.paths import REPOSITORY
 from ..io.results_folder import check_writable_parent
-from ..scenario import Scenario
-from .config import CampaignConfig, CampaignError
+from ..scenario import PlannerSettings, Scenario
+from .config import CampaignConfig, CampaignError, finished_runs
 
 __all__ = ["MANIFEST", "CAMPAIGN_FORMAT", "read_manifest", "fingerprint", "merge_fingerprint", "check_folder",
            "git_commit", "machine_info", "now"]
@@ -65,12 +66,26 @@ def _sha256(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+RUN_KEYS = ("planner", "iterations", "seed")
+"""Settings that are each run's own (its run file's path names them)."""
+
+
+def run_settings(config: CampaignConfig, scenarios: dict[str, Scenario]) -> dict:
+    """{scenario name: {setting: value}}: every planner setting its runs share, overrides and
+    today's defaults applied (the run keys and the swept keys left out).  A default that changes
+    between versions then refuses a folder instead of mixing two kinds of runs in it."""
+    shared = lambda key: key not in RUN_KEYS and key not in {k for k, _ in config.grid}  # noqa: E731
+    return {name: {k: v for k, v in dataclasses.asdict(sc.settings).items() if shared(k)}
+            for name, sc in scenarios.items()}
+
+
 def fingerprint(config: CampaignConfig, scenarios: dict[str, Scenario]) -> dict:
     """What the stored runs' results depend on besides (scenario, planner, iterations, seed)."""
     return {
         "scenarios": {name: _sha256(sc.path) for name, sc in scenarios.items()},
         "robots": {sc.robot.name: sc.robot.sha256 for sc in scenarios.values()},
         "overrides": list(config.overrides),
+        "settings": run_settings(config, scenarios),
         "smooth": config.smooth,
         "refine": config.refine,
         "ompl_budget": config.ompl_budget,
@@ -101,7 +116,32 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
                                     f"were made (sha256 {old[name][:12]} -> {digest[:12]}); use another --out "
                                     f"or delete the folder")
         merged[key] = {**old, **new[key]}
+    old = stored["settings"] if "settings" in stored else _settings_of_runs(out, new["settings"])
+    for name, values in new["settings"].items():
+        differ = [k for k, v in values.items() if k in old.get(name, {}) and old[name][k] != v]
+        if differ:
+            k = differ[0]
+            raise CampaignError(f"{where}: the runs of {name!r} in this folder were made with {k} = {old[name][k]!r}, "
+                                f"this campaign's use {values[k]!r} (a changed default or override); use another "
+                                f"--out")
+    merged["settings"] = {**old, **new["settings"]}
     return merged
+
+
+def _settings_of_runs(out: Path, names) -> dict:
+    """{scenario name: the settings its first stored run reports}, for a manifest written before
+    manifests held them; a setting such a run does not report is what PlannerSettings.ABSENT_MEANS
+    says it used, or unknown (left out)."""
+    found: dict[str, dict] = {}
+    for path in finished_runs(out):
+        name = path.relative_to(Path(out) / "runs").parts[0]
+        if name in names and name not in found:
+            try:
+                settings = json.loads(path.read_text()).get("settings", {})
+            except (OSError, ValueError):
+                continue                # an unreadable run is the tables' business, not this check's
+            found[name] = {**PlannerSettings.ABSENT_MEANS, **settings} if isinstance(settings, dict) else {}
+    return found
 
 
 def git_commit(repo: Path = REPOSITORY) -> str | None:

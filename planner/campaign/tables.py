@@ -74,11 +74,17 @@ def _provenance_lines(provenance: dict) -> list[str]:
     if fp:
         lines.append("- Robot files (sha256): " + ", ".join(f"{k} {v[:12]}" for k, v in fp.get("robots", {}).items())
                      + "; scenario files: " + ", ".join(f"{k} {v[:12]}" for k, v in fp.get("scenarios", {}).items())
-                     + f"; setting overrides: {fp.get('overrides') or 'none'}; smoothing "
+                     + f"; setting overrides: {fp.get('overrides') or 'none'}{_pvm_text(fp)}; smoothing "
                      f"{'on' if fp.get('smooth', True) else 'off'}"
                      + (f"; swept settings: {', '.join(fp['grid_keys'])}" if fp.get("grid_keys") else "")
                      + (f"; OMPL budget {fp['ompl_budget']:g} s" if fp.get("ompl_budget") is not None else ""))
     return lines
+
+
+def _pvm_text(fp: dict) -> str:
+    """"; PVM arithmetic: lanes" from the fingerprint's settings (nothing for an older manifest)."""
+    values = sorted({v["pvm_arithmetic"] for v in fp.get("settings", {}).values() if "pvm_arithmetic" in v})
+    return f"; PVM arithmetic: {', '.join(values)}" if values else ""
 
 
 def _connection_lines(reports, swept: list[str]) -> list[str]:

@@ -104,6 +104,16 @@ def test_from_dict_ignores_unknown_keys_and_defaults_missing_optional_ones():
         PlanReport.from_dict(d)
 
 
+def test_a_report_from_before_the_pvm_setting_reads_as_the_scalar_pvm_it_ran():
+    """Missing settings take today's defaults, except those whose earlier runs used another value
+    (PlannerSettings.ABSENT_MEANS): the PVM ran scalar before pvm_arithmetic existed."""
+    d = full_report().as_dict()
+    del d["settings"]["pvm_arithmetic"], d["settings"]["smooth_window"]
+    back = PlanReport.from_dict(d)
+    assert back.settings.pvm_arithmetic == "scalar" != PlannerSettings().pvm_arithmetic
+    assert back.settings.smooth_window == PlannerSettings().smooth_window
+
+
 def test_from_dict_passes_instances_and_none_through():
     report = full_report()
     assert from_dict(PlanReport, report) is report and from_dict(PlanReport, None) is None

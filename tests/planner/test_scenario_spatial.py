@@ -4,6 +4,7 @@ finds the contacts it should (independently placed bodies), the allowed-collisio
 pairs that always touch, and the spatial PEPs put the tip at the goal pose."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from modelgen.spec import SpecError
-from planner.scenario_spatial import load_spatial_scenario, quaternion_angle, quaternion_from_matrix
+from planner.scenario_spatial import SpatialScenario, load_spatial_scenario, quaternion_angle, quaternion_from_matrix
 from planner.search.pep_spatial import find_spatial_peps, sample_attitudes
 from planner.validity.spatial import SpatialChecker, allowed_collisions, quat_rotation
 
@@ -161,3 +162,6 @@ def test_a_spatial_scenario_takes_the_scalar_pvm_by_default_and_a_planar_one_the
     with_table.write_text(SCENARIO.replace("[start]", "[planner]\niterations = 500\n[start]", 1))
     assert load_spatial_scenario(with_table).settings.pvm_arithmetic == "scalar"
     assert load_scenario(REPO / "params" / "scenarios" / "scenario_a.toml").settings.pvm_arithmetic == "lanes"
+    # A SpatialScenario made in code without settings gets the scalar one too.
+    field = next(f for f in dataclasses.fields(SpatialScenario) if f.name == "settings")
+    assert field.default_factory().pvm_arithmetic == "scalar"

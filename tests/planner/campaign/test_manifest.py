@@ -3,6 +3,7 @@ hold a campaign, the fingerprint of what stored runs depend on and how two finge
 and the provenance helpers (git commit, machine, date)."""
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import hashlib
 import json
@@ -100,16 +101,56 @@ def test_fingerprint_holds_file_hashes_and_the_settings_runs_depend_on(scenarios
                        grid=(("connect_every", ("3", "5")),))
     fp = fingerprint(c, scenarios)
     robot = scenarios["scenario-a"].robot
+    settings = fp.pop("settings")
     assert fp == {"scenarios": {"scenario-a": hashlib.sha256(SCENARIO_A.read_bytes()).hexdigest()},
                   "robots": {robot.name: robot.sha256}, "overrides": ["dt=0.4"], "smooth": False, "refine": True,
                   "ompl_budget": 2.0, "grid_keys": ["connect_every"]}
-    json.dumps(fp)                                                  # it goes into campaign.json
+    # Every setting the runs share, as the scenarios hold them: not a run's own, nor a swept one.
+    shared = dataclasses.asdict(scenarios["scenario-a"].settings)
+    for key in ("planner", "iterations", "seed", "connect_every"):
+        del shared[key]
+    assert settings == {"scenario-a": shared} and shared["pvm_arithmetic"] == "lanes"
+    json.dumps(settings)                                            # it goes into campaign.json
 
 
 def new_fp(**changes):
     fp = {"scenarios": {"a": "1" * 64}, "robots": {"r": "2" * 64}, "overrides": [], "smooth": True, "refine": True,
-          "ompl_budget": None, "grid_keys": []}
+          "ompl_budget": None, "grid_keys": [], "settings": {"a": {"dt": 0.3, "pvm_arithmetic": "lanes"}}}
     return {**fp, **changes}
+
+
+def test_a_changed_shared_setting_is_refused_naming_the_scenario_and_both_values(tmp_path):
+    """A default changed between versions (the PVM arithmetic) or an override: two kinds of runs
+    would be mixed in one folder and one table."""
+    stored = new_fp(settings={"a": {"dt": 0.3, "pvm_arithmetic": "scalar"}, "b": {"dt": 0.2}})
+    with pytest.raises(CampaignError) as info:
+        merge_fingerprint(tmp_path, stored, new_fp())
+    assert str(info.value) == (f"{tmp_path / MANIFEST}: the runs of 'a' in this folder were made with "
+                               f"pvm_arithmetic = 'scalar', this campaign's use 'lanes' (a changed default or "
+                               f"override); use another --out")
+    merged = merge_fingerprint(tmp_path, new_fp(settings={"b": {"dt": 0.2}}), new_fp())
+    assert merged["settings"] == {"b": {"dt": 0.2}, "a": {"dt": 0.3, "pvm_arithmetic": "lanes"}}
+
+
+def _stored_run(out, scenario, settings):
+    path = out / "runs" / scenario / "birrt-pvm" / "1000" / "seed-1.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"settings": settings}))
+
+
+def test_an_older_manifest_is_checked_against_its_stored_runs_settings(tmp_path):
+    """A manifest from before manifests held the settings: a stored run's report says what it used;
+    one without pvm_arithmetic ran scalar (PlannerSettings.ABSENT_MEANS); a setting it does not
+    report is unknown and not compared."""
+    stored = {key: value for key, value in new_fp().items() if key != "settings"}
+    _stored_run(tmp_path, "a", {"dt": 0.3})
+    with pytest.raises(CampaignError, match=r"the runs of 'a' in this folder were made with pvm_arithmetic = "
+                                            r"'scalar', this campaign's use 'lanes'"):
+        merge_fingerprint(tmp_path, stored, new_fp())
+    scalar = new_fp(settings={"a": {"dt": 0.3, "pvm_arithmetic": "scalar", "new_setting": 1}})
+    assert merge_fingerprint(tmp_path, stored, scalar)["settings"] == scalar["settings"]
+    with pytest.raises(CampaignError, match=r"made with dt = 0.3, this campaign's use 0.4"):
+        merge_fingerprint(tmp_path, stored, new_fp(settings={"a": {"dt": 0.4, "pvm_arithmetic": "scalar"}}))
 
 
 def test_merging_into_no_stored_fingerprint_gives_the_new_one(tmp_path):

@@ -41,6 +41,11 @@ def test_provenance_lists_each_session_its_backend_and_the_fingerprint():
     assert "- Tables written D by `spacerrt bench --tables-only` (git commit unknown, Linux-y, 2 CPUs)" in lines
     assert ("- Robot files (sha256): cbk 0123456789ab; scenario files: scenario-a fedcba987654; setting overrides: "
             "['dt=0.4']; smoothing off; swept settings: dt, gu; OMPL budget 2.5 s") in lines
+    # A manifest with the runs' settings names their PVM arithmetic (an older one cannot).
+    with_settings = {**PROVENANCE, "fingerprint": {**PROVENANCE["fingerprint"], "settings": {
+        "scenario-a": {"pvm_arithmetic": "lanes"}, "scenario-b": {"pvm_arithmetic": "scalar"}}}}
+    assert any("setting overrides: ['dt=0.4']; PVM arithmetic: lanes, scalar; smoothing off" in line
+               for line in render_markdown([report()], with_settings).splitlines())
 
 
 def test_without_provenance_the_tables_start_with_the_count_of_reports():

@@ -13,7 +13,7 @@ import pytest
 
 from planner.model import load_model
 from planner.scenario import load_scenario
-from planner.search.extend import LanePropagator, PVMExtender, TorquePermutationExtender, make_extender
+from planner.search.extend import LanePropagator, PVMExtender, PVMLaneExtender, TorquePermutationExtender, make_extender
 from planner.search.space import StateSpace
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -113,5 +113,8 @@ def test_make_extender_picks_the_kind_and_direction(setup):
     sc, model, space = setup
     torque = make_extender("torque", model, sc.settings, space, -1)
     assert isinstance(torque, TorquePermutationExtender) and torque.dt == -sc.settings.dt
+    # PVMLaneExtender is a PVMExtender: the type itself tells the two arithmetics apart.
     pvm = make_extender("pvm", model, sc.settings, space, -1)
-    assert isinstance(pvm, PVMExtender) and pvm.gains[3] == -1.0
+    assert type(pvm) is PVMLaneExtender and pvm.gains[3] == -1.0 and sc.settings.pvm_arithmetic == "lanes"
+    scalar = make_extender("pvm", model, sc.settings.replace(pvm_arithmetic="scalar"), space, -1)
+    assert type(scalar) is PVMExtender and np.array_equal(scalar.gains, pvm.gains)

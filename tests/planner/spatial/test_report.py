@@ -60,7 +60,7 @@ def _report(**changes) -> SpatialPlanReport:
                                              final_tip=[0.25, -0.68, 0.4, 0.0, 1.0, 0.0, 0.0]),
         tolerances=SpatialTolerances(position_m=0.05, angle_rad=0.0873, max_tilt_rad=0.1745),
         allowed_collisions=[[1, 3], [3, 5]], duration_s=60.0, model_hash="ab" * 32,
-        settings=PlannerSettings(planner="birrt-bias", seed=3, iterations=1200),
+        settings=PlannerSettings(planner="birrt-bias", seed=3, iterations=1200, pvm_arithmetic="scalar"),
         search=SearchInfo(propagations=2300, propagations_per_s=255.0, time_to_solution_s=9.0),
         run=RunInfo(wall_time_s=14.0, verify=True, pid=4242, host="node-1", grid={"dt": 0.2}))
     return dataclasses.replace(r, **changes)
