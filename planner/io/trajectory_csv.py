@@ -82,12 +82,13 @@ def read_rows(path: Path | str, expected: list[str], n: int,
     path = Path(path)
     if path.is_dir():
         raise TrajectoryFileError(path, "<file>", "a trajectory CSV file; this is a folder")
-    rows, start = [], 1             # start: the file line of the row being read
+    rows, starts, start = [], [], 1     # the file line each row starts on (a quoted field may span lines)
     try:
         with open(path, newline="") as fh:
             reader = csv.reader(fh)
             for row in reader:
                 rows.append(row)
+                starts.append(start)
                 start = reader.line_num + 1
     except OSError as exc:
         raise TrajectoryFileError(path, "<file>", f"a readable trajectory CSV file ({exc.strerror})") from None
@@ -113,11 +114,14 @@ def read_rows(path: Path | str, expected: list[str], n: int,
         raise TrajectoryFileError(path, "header", f"columns {','.join(expected)}[,...] (docs/formats.md), "
                                                   f"got {','.join(header[:len(expected) + 1])}")
     data, lines = [], []
-    for line, row in enumerate(rows[1:], start=2):
+    for line, row in zip(starts[1:], rows[1:]):
         if not row or all(not c.strip() for c in row):
             continue
         if len(row) != len(header):
-            raise TrajectoryFileError(path, f"line {line}", f"{len(header)} fields as in the header, got {len(row)}")
+            spans = " (a quoted field runs over several lines: an unclosed quote?)" if any("\n" in c for c in row) \
+                else ""
+            raise TrajectoryFileError(path, f"line {line}", f"{len(header)} fields as in the header, got "
+                                                            f"{len(row)}{spans}")
         try:
             values = [float(c) for c in row[:len(expected)]]
         except ValueError:

@@ -126,6 +126,17 @@ def test_a_stray_quote_is_named_by_the_line_of_its_row(tmp_path):
     refused(path, 2, "line 3", "the row from here does not parse", "field larger than field limit", "unclosed quote")
 
 
+def test_lines_are_the_files_lines_after_a_quoted_field_over_two_lines(tmp_path):
+    """A closed quoted field spanning two lines: the rows after it are still named by the file's
+    lines; an unclosed one near the end (short enough to parse) is named with the hint."""
+    path = tmp_path / "t.csv"
+    row = "0,0,0,0,0,0,0,0,0\n"
+    path.write_text(f'{HEADER_2},note\n{row[:-1]},"a\nb"\n1,0,0,0,0,0,0,0,0,x\n1,0,0,0,0,0,0,0,0,y\n')
+    refused(path, 2, "line 5", "t strictly increasing, got 1 after 1")
+    path.write_text(f"{HEADER_2}\n{row}1,0,0,0,0,0,0,0,0\n\"2,0,0,0,0,0,0,0,0\n3,0,0,0,0,0,0,0,0\n")
+    refused(path, 2, "line 4", "9 fields as in the header, got 1", "an unclosed quote?")
+
+
 def test_fewer_than_two_samples_are_refused(tmp_path):
     path = tmp_path / "t.csv"
     path.write_text(f"{HEADER_2}\n0,0,0,0,0,0,0,0,0\n\n")
