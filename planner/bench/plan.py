@@ -4,8 +4,8 @@ Prints per-seed results and a summary: proper trajectories, mean raw (connected,
 and final tip errors, the wall time of every stage of each plan (search, connection, smoothing,
 refinement, timing, verification, report) and of writing its result folder (output), per run and
 in total, search time per iteration and its ratio to the compiled propagation kernel's batched
-cost for two extensions, or with ``pvm_arithmetic = "lanes"`` for the lane group of four that
-holds them (measured in the same run).  The model is loaded once per worker, as
+cost for the lane group of four that holds an iteration's two extensions (``pvm_arithmetic =
+"lanes"``, the planar default), or with ``"scalar"`` for two extensions (measured in the same run).  The model is loaded once per worker, as
 ``plan()`` with ``model=`` does it; the workers run in parallel (``--workers 1`` for timings
 without a neighbour).
 
@@ -83,9 +83,9 @@ FLOOR_NODES = 4096
 
 def _kernel_floor_us(sc, nodes: np.ndarray | None = None) -> float:
     """The PVM extensions of one BiRRT iteration (µs) of the runs' scenario ``sc`` (overrides
-    applied), batched, from `nodes` (default: the start, at rest) toward random seeds: two
-    extend_pvm, or with ``pvm_arithmetic = "lanes"`` one lane group (SR_LANES extensions' cost for
-    the iteration's two, as the search calls it)."""
+    applied), batched, from `nodes` (default: the start, at rest) toward random seeds: with
+    ``pvm_arithmetic = "lanes"`` (the default) one lane group (SR_LANES extensions' cost for the
+    iteration's two, as the search calls it), with ``"scalar"`` two extend_pvm."""
     model = load_model(sc.robot.path)
     rng = np.random.default_rng(0)
     if nodes is None:
