@@ -5,9 +5,9 @@ and final tip errors, the wall time of every stage of each plan (search, connect
 refinement, timing, verification, report) and of writing its result folder (output), per run and
 in total, search time per iteration and its ratio to the compiled propagation kernel's batched
 cost for the lane group of four that holds an iteration's two extensions (``pvm_arithmetic =
-"lanes"``, the planar default), or with ``"scalar"`` for two extensions (measured in the same run).  The model is loaded once per worker, as
-``plan()`` with ``model=`` does it; the workers run in parallel (``--workers 1`` for timings
-without a neighbour).
+"lanes"``, the planar default), or with ``"scalar"`` for two extensions (measured in the same
+run).  The model is loaded once per worker, as ``plan()`` with ``model=`` does it; the workers
+run in parallel (``--workers 1`` for timings without a neighbour).
 
 That floor is measured where the search extends: from nodes of the runs' own trees, toward
 random seeds.  From one node (Scenario A's start at rest, where an earlier version measured it)
