@@ -43,6 +43,7 @@ from .resources import check_plan_resources
 from .scenario import Scenario, load_scenario, with_plan_arguments
 from .search.pep import find_peps
 from .search.result import TreeSearchResult
+from .stages import STAGES, StageClock
 
 __all__ = ["plan", "PlanResult", "InvalidStartError", "STAGES"]
 
@@ -158,7 +159,7 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
                                                           f"{scenario.settings.planner}: {reason}")
     check_plan_resources(scenario)
     model = model or load_model(scenario.robot.path)
-    clock = _StageClock()
+    clock = StageClock()
     ctx = PlanningContext.build(scenario, model)
     clock.lap("context")
     found = _search(ctx, registry.get(scenario.settings.planner), progress)
@@ -177,31 +178,12 @@ def plan(scenario: Scenario | str | Path, *, iterations: int | None = None, seed
     figures = simulate_full(model, ctx.com, delivery.trajectory) if verify else {"success": False,
                                                                                    "message": "skipped"}
     clock.lap("verification")
-    st = clock.seconds
-    times = {"search": found.seconds, "plan": st["search"] + st["connection"] + st["smoothing"],
-             "post": st["connection"] + st["smoothing"] + st["refinement"] + st["timing"], "verify": st["verification"]}
+    times = {**clock.plan_times(), "search": found.seconds}
     report = build_report(ctx, found, raw, connection, smoothed, refined, delivery, figures, times, smooth)
     clock.lap("report")
     return PlanResult(scenario=scenario, report=report, search=found.result, peps=found.peps, raw_path=raw,
                       delivered_q=delivery.candidate.points, trajectory=delivery.trajectory, model=model,
                       smoothed_q=smoothed.points, refinement_input_q=refined.input_q, stage_seconds=clock.seconds)
-
-
-STAGES = ("context", "search", "connection", "smoothing", "refinement", "timing", "verification", "report")
-"""The stages of :func:`plan` in order, the keys of :attr:`PlanResult.stage_seconds`."""
-
-
-class _StageClock:
-    """Wall time per stage: each lap ends the named stage."""
-
-    def __init__(self):
-        self.seconds: dict[str, float] = {}
-        self._last = time.perf_counter()
-
-    def lap(self, stage: str) -> None:
-        now = time.perf_counter()
-        self.seconds[stage] = now - self._last
-        self._last = now
 
 
 def _with_overrides(scenario, iterations, seed, planner, settings) -> Scenario:

@@ -29,7 +29,7 @@ def register(sub) -> None:
 
     bp = sub.add_parser("bench-plan", help="one planner on one scenario over many seeds (figures, not a test)")
     bp.add_argument("scenario")
-    bp.add_argument("--iterations", type=int, default=10000)
+    bp.add_argument("--iterations", type=int, help="main-loop iterations (default: the scenario's)")
     bp.add_argument("--seeds", type=int, default=20)
     bp.add_argument("--first-seed", type=int, default=1)
     bp.add_argument("--planner", choices=planner_names())

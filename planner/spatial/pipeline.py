@@ -6,8 +6,7 @@ report.  Pure computation: writing files is :mod:`planner.io`'s job.
 """
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,6 +20,7 @@ from ..resources import check_plan_resources
 from ..scenario import with_plan_arguments
 from ..scenario_spatial import SpatialScenario, load_spatial_scenario
 from ..search.pep_spatial import find_spatial_peps
+from ..stages import StageClock
 from .connect import SpatialPath, choose_connection
 from .context import SpatialContext
 from .report import (
@@ -56,6 +56,7 @@ class SpatialPlanResult:
     model: Model
     context: SpatialContext
     smoothed_q: np.ndarray | None = None
+    stage_seconds: dict = field(default_factory=dict)   # wall time of each of STAGES (not in the report)
     kind = "spatial"
 
     @property
@@ -116,9 +117,10 @@ def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = 
     scenario = _overrides(scenario, iterations, seed, planner, settings)
     check_plan_resources(scenario)
     model = model or load_model(scenario.robot.path)
+    clock = StageClock()
     ctx = SpatialContext.build(scenario, model)
     s = scenario.settings
-    t0 = time.perf_counter()
+    clock.lap("context")
     peps = find_spatial_peps(model, scenario, ctx.search_checker.reference, ctx.com)
     bar = search_bar(s.iterations, scenario.name, s.planner) if progress else None
     try:
@@ -130,25 +132,27 @@ def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = 
     finally:
         if bar is not None:
             bar.close()
-    t_search = time.perf_counter()
+    clock.lap("search")
     raw, connection = choose_connection(ctx, found)
+    clock.lap("connection")
     smoothed = smooth_spatial(ctx, raw.q, smooth)
-    t_smooth = time.perf_counter()
+    clock.lap("smoothing")
     refined_q, sweeps, refinement = _refine(ctx, smoothed, refine)
+    clock.lap("refinement")
     candidates = ([("refined", refined_q)] if refined_q is not None else []) + [("smoothed", smoothed.points)]
     if smoothed.moves:
         candidates.append(("resampled", smoothed.resampled))
     delivery = _deliver(ctx, candidates)
-    t_done = time.perf_counter()
+    clock.lap("timing")
     figures = simulate_full_spatial(model, ctx.com, delivery.trajectory) if verify else {
         "success": False, "message": "skipped"}
-    times = {"search": t_search - t0, "plan": t_smooth - t0, "post": t_done - t_search,
-             "verify": time.perf_counter() - t_done}
-    report = _report(ctx, peps, found, raw, connection, smoothed, sweeps, refinement, delivery, figures, times,
-                     smooth)
+    clock.lap("verification")
+    report = _report(ctx, peps, found, raw, connection, smoothed, sweeps, refinement, delivery, figures,
+                     clock.plan_times(), smooth)
+    clock.lap("report")
     return SpatialPlanResult(scenario=scenario, report=report, search=found, peps=peps.nodes, raw_path=raw,
                              delivered_q=delivery.q, trajectory=delivery.trajectory, model=model, context=ctx,
-                             smoothed_q=smoothed.points)
+                             smoothed_q=smoothed.points, stage_seconds=clock.seconds)
 
 
 def _refine(ctx: SpatialContext, smoothed: SpatialSmoothedPath, enabled: bool):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from planner.bench.plan import FLOOR_NODES, _one, run_plan_benchmark
-from planner.pipeline import STAGES
 from planner.scenario import apply_overrides, load_scenario
+from planner.stages import STAGES
 
 SCENARIO_A = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "scenario_a.toml"
 
@@ -60,10 +60,20 @@ def test_the_floor_is_the_cost_of_an_iterations_extensions_as_the_search_calls_t
     assert made == ["PVMExtender" if overrides else "PVMLaneExtender"]
 
 
-def test_a_spatial_scenario_is_refused_with_what_to_use_instead():
-    from planner.errors import UserError
+@pytest.mark.slow
+def test_a_spatial_scenario_prints_its_stages_and_no_kernel_floor(tmp_path):
+    """A spatial plan is timed stage by stage like a planar one; its search has no compiled loop,
+    so there is no floor to compare it with.  Without --iterations the scenario's own count runs."""
+    scenario = tmp_path / "spatial.toml"
+    text = (SCENARIO_A.parent / "spatial_handle.toml").read_text()
+    assert "iterations = 4000" in text
+    scenario.write_text(text.replace("iterations = 4000", "iterations = 200").replace(
+        'robot = "../robots/', f'robot = "{(SCENARIO_A.parents[1] / "robots").as_posix()}/'))
     lines = []
-    with pytest.raises(UserError, match="spatial_handle.toml: a spatial scenario; bench-plan times planar plans only"):
-        run_plan_benchmark(SCENARIO_A.parent / "spatial_handle.toml", iterations=100, seeds=1,
-                           out=lines.append)
-    assert lines == []
+    summary = run_plan_benchmark(scenario, iterations=None, seeds=1, workers=1, smooth=False, out=lines.append)
+    assert summary["runs"] == 1 and "kernel_floor_us" not in summary and len(lines) == 4
+    assert list(summary["stage_seconds_total"]) == [*STAGES, "output"]
+    assert all(v >= 0 for v in summary["stage_seconds_total"].values())
+    assert lines[1].startswith("  seconds: context") and lines[2].startswith("stages over 1 runs")
+    assert " proper at 200 iterations; " in lines[3]
+    assert lines[3].endswith("no kernel floor (the spatial search extends one node per generated extend_pvm call)")

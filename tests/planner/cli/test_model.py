@@ -63,7 +63,7 @@ def test_bench_plan_passes_every_option(monkeypatch):
     assert calls == [
         ("s.toml", dict(iterations=300, seeds=2, first_seed=5, planner="rrt-pvm", workers=1, smooth=False,
                         overrides=["dt=0.4", "gu=2"], plots=True)),
-        ("t.toml", dict(iterations=10000, seeds=20, first_seed=1, planner=None, workers=None, smooth=True,
+        ("t.toml", dict(iterations=None, seeds=20, first_seed=1, planner=None, workers=None, smooth=True,
                         overrides=[], plots=False))]
 
 
