@@ -132,7 +132,11 @@ def run_plan_benchmark(scenario, *, iterations: int | None, seeds: int, first_se
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UserError(f"--workers: an integer >= 1 expected, got {workers!r}")
     for seed in (first_seed, first_seed + seeds - 1):
-        check_plan_resources(_scenario(scenario, iterations, seed, planner, list(overrides)))
+        sc = _scenario(scenario, iterations, seed, planner, list(overrides))
+        if sc.kind == "spatial":
+            from ..spatial.pipeline import check_spatial_planner
+            check_spatial_planner(sc)
+        check_plan_resources(sc)
     iterations = _scenario(scenario, iterations, first_seed, planner, list(overrides)).settings.iterations
     workers = workers or os.cpu_count() or 1
     spatial = load_any_scenario(scenario).kind == "spatial"

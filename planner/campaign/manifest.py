@@ -66,15 +66,16 @@ def _sha256(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-RUN_KEYS = ("planner", "iterations", "seed")
-"""Settings that are each run's own (its run file's path names them)."""
+PER_RUN = ("planner", "iterations", "seed", "ompl_budget")
+"""Settings that are each run's own: its run file's path names the first three, and the runner
+gives an OMPL run its budget (the fixed key ompl_budget says how, for the whole folder)."""
 
 
 def run_settings(config: CampaignConfig, scenarios: dict[str, Scenario]) -> dict:
     """{scenario name: {setting: value}}: every planner setting its runs share, overrides and
     today's defaults applied (the run keys and the swept keys left out).  A default that changes
     between versions then refuses a folder instead of mixing two kinds of runs in it."""
-    shared = lambda key: key not in RUN_KEYS and key not in {k for k, _ in config.grid}  # noqa: E731
+    shared = lambda key: key not in PER_RUN and key not in {k for k, _ in config.grid}  # noqa: E731
     return {name: {k: v for k, v in dataclasses.asdict(sc.settings).items() if shared(k)}
             for name, sc in scenarios.items()}
 
@@ -116,7 +117,10 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
                                     f"were made (sha256 {old[name][:12]} -> {digest[:12]}); use another --out "
                                     f"or delete the folder")
         merged[key] = {**old, **new[key]}
-    old = stored["settings"] if "settings" in stored else _settings_of_runs(out, new["settings"])
+    # What each scenario's stored runs used: the manifest's record, or for a scenario it does not
+    # hold (a manifest from before manifests held settings, or from a later session), its runs'.
+    old = {name: {**PlannerSettings.ABSENT_MEANS, **values} for name, values in stored.get("settings", {}).items()}
+    old.update(_settings_of_runs(out, [name for name in new["settings"] if name not in old]))
     for name, values in new["settings"].items():
         differ = [k for k, v in values.items() if k in old.get(name, {}) and old[name][k] != v]
         if differ:
@@ -124,14 +128,15 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
             raise CampaignError(f"{where}: the runs of {name!r} in this folder were made with {k} = {old[name][k]!r}, "
                                 f"this campaign's use {values[k]!r} (a changed default or override); use another "
                                 f"--out")
-    merged["settings"] = {**old, **new["settings"]}
+    merged["settings"] = {**stored.get("settings", {}), **new["settings"]}
     return merged
 
 
 def _settings_of_runs(out: Path, names) -> dict:
-    """{scenario name: the settings its first stored run reports}, for a manifest written before
-    manifests held them; a setting such a run does not report is what PlannerSettings.ABSENT_MEANS
-    says it used, or unknown (left out)."""
+    """{scenario name: the settings its first stored run reports} for the scenarios ``names``,
+    whose settings the manifest does not hold (written before manifests held them); a setting such
+    a run does not report is what PlannerSettings.ABSENT_MEANS says it used, or unknown (left out),
+    and the per-run ones (PER_RUN) are left out."""
     found: dict[str, dict] = {}
     for path in finished_runs(out):
         name = path.relative_to(Path(out) / "runs").parts[0]
@@ -140,7 +145,9 @@ def _settings_of_runs(out: Path, names) -> dict:
                 settings = json.loads(path.read_text()).get("settings", {})
             except (OSError, ValueError):
                 continue                # an unreadable run is the tables' business, not this check's
-            found[name] = {**PlannerSettings.ABSENT_MEANS, **settings} if isinstance(settings, dict) else {}
+            if isinstance(settings, dict):
+                found[name] = {k: v for k, v in {**PlannerSettings.ABSENT_MEANS, **settings}.items()
+                               if k not in PER_RUN}
     return found
 
 

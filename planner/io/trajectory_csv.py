@@ -117,16 +117,15 @@ def read_rows(path: Path | str, expected: list[str], n: int,
     for line, row in zip(starts[1:], rows[1:]):
         if not row or all(not c.strip() for c in row):
             continue
+        spans = " (a quoted field runs over several lines: an unclosed quote?)" if any("\n" in c for c in row) else ""
         if len(row) != len(header):
-            spans = " (a quoted field runs over several lines: an unclosed quote?)" if any("\n" in c for c in row) \
-                else ""
             raise TrajectoryFileError(path, f"line {line}", f"{len(header)} fields as in the header, got "
                                                             f"{len(row)}{spans}")
         try:
             values = [float(c) for c in row[:len(expected)]]
         except ValueError:
             raise TrajectoryFileError(path, f"line {line}", "numbers in the columns "
-                                                            f"{','.join(expected)}") from None
+                                                            f"{','.join(expected)}{spans}") from None
         if not all(math.isfinite(v) for v in values):
             raise TrajectoryFileError(path, f"line {line}", "finite numbers (no nan or inf)")
         data.append(values)

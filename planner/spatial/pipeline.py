@@ -37,7 +37,7 @@ from .space import SpatialSpace
 from .timing import SpatialTrajectory, torque_limited_spatial
 from .verify import judge_spatial, simulate_full_spatial
 
-__all__ = ["plan_spatial", "SpatialPlanResult", "SPATIAL_PLANNERS"]
+__all__ = ["plan_spatial", "SpatialPlanResult", "SPATIAL_PLANNERS", "check_spatial_planner"]
 
 SPATIAL_PLANNERS = registry.spatial_planner_names()
 """The registry's planners that have a spatial search."""
@@ -82,11 +82,16 @@ def _overrides(scenario, iterations, seed, planner, settings) -> SpatialScenario
     if not isinstance(scenario, SpatialScenario):
         scenario = load_spatial_scenario(scenario)
     scenario = with_plan_arguments(scenario, iterations, seed, planner, settings)
+    check_spatial_planner(scenario)
+    return scenario
+
+
+def check_spatial_planner(scenario: SpatialScenario) -> None:
+    """SpecError unless the spatial scenario's planner has a spatial search."""
     if scenario.settings.planner not in SPATIAL_PLANNERS:
         raise SpecError(scenario.path, "planner.planner", f"a planner with a spatial search "
                                                           f"({', '.join(SPATIAL_PLANNERS)}); got "
                                                           f"{scenario.settings.planner!r}")
-    return scenario
 
 
 def plan_spatial(scenario, *, iterations: int | None = None, seed: int | None = None, planner: str | None = None,

@@ -77,3 +77,13 @@ def test_a_spatial_scenario_prints_its_stages_and_no_kernel_floor(tmp_path):
     assert lines[1].startswith("  seconds: context") and lines[2].startswith("stages over 1 runs")
     assert " proper at 200 iterations; " in lines[3]
     assert lines[3].endswith("no kernel floor (the spatial search extends one node per generated extend_pvm call)")
+
+
+def test_a_spatial_scenario_with_a_planar_only_planner_is_refused_before_any_plan():
+    from modelgen.spec import SpecError
+
+    lines = []
+    with pytest.raises(SpecError, match=r"'planner\.planner': a planner with a spatial search .*got 'birrt-torque'"):
+        run_plan_benchmark(SCENARIO_A.parent / "spatial_handle.toml", iterations=None, seeds=1, workers=1,
+                           planner="birrt-torque", out=lines.append)
+    assert lines == []

@@ -101,15 +101,17 @@ def test_fingerprint_holds_file_hashes_and_the_settings_runs_depend_on(scenarios
                        grid=(("connect_every", ("3", "5")),))
     fp = fingerprint(c, scenarios)
     robot = scenarios["scenario-a"].robot
-    settings = fp.pop("settings")
+    fp.pop("settings")
     assert fp == {"scenarios": {"scenario-a": hashlib.sha256(SCENARIO_A.read_bytes()).hexdigest()},
                   "robots": {robot.name: robot.sha256}, "overrides": ["dt=0.4"], "smooth": False, "refine": True,
                   "ompl_budget": 2.0, "grid_keys": ["connect_every"]}
-    # Every setting the runs share, as the scenarios hold them: not a run's own, nor a swept one.
+    # Every setting the runs share, overrides applied: not a run's own (its path names planner,
+    # iterations and seed; the runner gives an OMPL run its budget), nor a swept one.
+    settings = fingerprint(c, load_scenarios(c))["settings"]
     shared = dataclasses.asdict(scenarios["scenario-a"].settings)
-    for key in ("planner", "iterations", "seed", "connect_every"):
+    for key in ("planner", "iterations", "seed", "ompl_budget", "connect_every"):
         del shared[key]
-    assert settings == {"scenario-a": shared} and shared["pvm_arithmetic"] == "lanes"
+    assert settings == {"scenario-a": {**shared, "dt": 0.4}} and shared["pvm_arithmetic"] == "lanes"
     json.dumps(settings)                                            # it goes into campaign.json
 
 
@@ -151,6 +153,23 @@ def test_an_older_manifest_is_checked_against_its_stored_runs_settings(tmp_path)
     assert merge_fingerprint(tmp_path, stored, scalar)["settings"] == scalar["settings"]
     with pytest.raises(CampaignError, match=r"made with dt = 0.3, this campaign's use 0.4"):
         merge_fingerprint(tmp_path, stored, new_fp(settings={"a": {"dt": 0.4, "pvm_arithmetic": "scalar"}}))
+
+
+def test_a_stored_runs_own_budget_is_not_compared(tmp_path):
+    """An OMPL run reports the budget the runner gave it (ompl_budget), not the scenario's."""
+    stored = {key: value for key, value in new_fp().items() if key != "settings"}
+    _stored_run(tmp_path, "a", {"dt": 0.3, "pvm_arithmetic": "lanes", "ompl_budget": 0.0123, "seed": 7})
+    assert merge_fingerprint(tmp_path, stored, new_fp())["settings"] == new_fp()["settings"]
+
+
+def test_a_scenario_the_manifest_holds_no_settings_of_is_checked_against_its_runs(tmp_path):
+    """An older folder with scenarios a and b, resumed once with b alone, has settings for b only;
+    a later resume with a still meets a's runs."""
+    stored = new_fp(settings={"b": {"dt": 0.3, "pvm_arithmetic": "lanes"}})
+    _stored_run(tmp_path, "a", {"dt": 0.3})
+    with pytest.raises(CampaignError, match=r"the runs of 'a' in this folder were made with pvm_arithmetic = "
+                                            r"'scalar', this campaign's use 'lanes'"):
+        merge_fingerprint(tmp_path, stored, new_fp())
 
 
 def test_merging_into_no_stored_fingerprint_gives_the_new_one(tmp_path):

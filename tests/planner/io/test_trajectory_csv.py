@@ -135,6 +135,8 @@ def test_lines_are_the_files_lines_after_a_quoted_field_over_two_lines(tmp_path)
     refused(path, 2, "line 5", "t strictly increasing, got 1 after 1")
     path.write_text(f"{HEADER_2}\n{row}1,0,0,0,0,0,0,0,0\n\"2,0,0,0,0,0,0,0,0\n3,0,0,0,0,0,0,0,0\n")
     refused(path, 2, "line 4", "9 fields as in the header, got 1", "an unclosed quote?")
+    path.write_text(f'{HEADER_2}\n{row}1,0,0,0,0,0,0,0,0\n2,0,0,0,0,0,0,0,"0\n3,0,0,0,0,0,0,0,0\n')
+    refused(path, 2, "line 4", "numbers in the columns", "an unclosed quote?")      # the field count still right
 
 
 def test_fewer_than_two_samples_are_refused(tmp_path):
