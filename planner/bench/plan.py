@@ -131,16 +131,17 @@ def run_plan_benchmark(scenario, *, iterations: int | None, seeds: int, first_se
         raise UserError(f"--seeds: an integer >= 1 expected, got {seeds!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UserError(f"--workers: an integer >= 1 expected, got {workers!r}")
-    for seed in (first_seed, first_seed + seeds - 1):
-        sc = _scenario(scenario, iterations, seed, planner, list(overrides))
-        if sc.kind == "spatial":
-            from ..spatial.pipeline import check_spatial_planner
-            check_spatial_planner(sc)
+    first, last = (_scenario(scenario, iterations, seed, planner, list(overrides))
+                   for seed in (first_seed, first_seed + seeds - 1))
+    spatial = first.kind == "spatial"
+    if spatial:
+        from ..spatial.pipeline import check_spatial_planner
+        check_spatial_planner(first)
+    for sc in (first, last):
         check_plan_resources(sc)
-    iterations = _scenario(scenario, iterations, first_seed, planner, list(overrides)).settings.iterations
+    iterations = first.settings.iterations          # the scenario's unless --iterations
     workers = workers or os.cpu_count() or 1
-    spatial = load_any_scenario(scenario).kind == "spatial"
-    load_model(load_any_scenario(scenario).robot.path)      # a stale model is rebuilt once, here
+    load_model(first.robot.path)                    # a stale model is rebuilt once, here
     jobs = [(str(scenario), iterations, s, planner, smooth, list(overrides), bool(plots))
             for s in range(first_seed, first_seed + seeds)]
     rows = []

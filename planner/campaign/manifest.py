@@ -73,7 +73,7 @@ gives an OMPL run its budget (the fixed key ompl_budget says how, for the whole 
 
 def run_settings(config: CampaignConfig, scenarios: dict[str, Scenario]) -> dict:
     """{scenario name: {setting: value}}: every planner setting its runs share, overrides and
-    today's defaults applied (the run keys and the swept keys left out).  A default that changes
+    today's defaults applied (PER_RUN and the swept keys left out).  A default that changes
     between versions then refuses a folder instead of mixing two kinds of runs in it."""
     shared = lambda key: key not in PER_RUN and key not in {k for k, _ in config.grid}  # noqa: E731
     return {name: {k: v for k, v in dataclasses.asdict(sc.settings).items() if shared(k)}
