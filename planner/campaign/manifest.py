@@ -94,9 +94,12 @@ def fingerprint(config: CampaignConfig, scenarios: dict[str, Scenario]) -> dict:
     }
 
 
-_FIXED = {"overrides": [], "smooth": True, "refine": True, "ompl_budget": None, "grid_keys": []}
+_FIXED = {"smooth": True, "refine": True, "ompl_budget": None, "grid_keys": []}
 """What every run of a folder shares (with the value a manifest without the key means).  The swept
-values, like the iteration counts, may grow: they are in the run folders' names."""
+values, like the iteration counts, may grow: they are in the run folders' names.  The overrides
+are not compared as written but by what they do, in each scenario's shared settings: the same
+settings with other words (``--set pvm_arithmetic=scalar`` on a folder made when that was the
+default) continue a folder."""
 
 
 def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
@@ -109,6 +112,7 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
             raise CampaignError(f"{where}: the runs in this folder were made with {key} = "
                                 f"{stored.get(key, default)!r}, this campaign asks for {new[key]!r}; use another --out")
     merged = {key: new[key] for key in _FIXED}
+    merged["overrides"] = new["overrides"]       # this session's (each session's command is kept too)
     for key, what in (("scenarios", "scenario file"), ("robots", "robot file")):
         old = stored.get(key, {})
         for name, digest in new[key].items():

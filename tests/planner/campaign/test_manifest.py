@@ -155,6 +155,18 @@ def test_an_older_manifest_is_checked_against_its_stored_runs_settings(tmp_path)
         merge_fingerprint(tmp_path, stored, new_fp(settings={"a": {"dt": 0.4, "pvm_arithmetic": "scalar"}}))
 
 
+def test_overrides_are_compared_by_what_they_do_not_as_written(tmp_path):
+    """``--set pvm_arithmetic=scalar`` continues a folder made when scalar was the default: the
+    same settings in other words; another value is refused by the settings check."""
+    scalar = {"a": {"dt": 0.3, "pvm_arithmetic": "scalar"}}
+    stored = new_fp(overrides=[], settings=scalar)
+    merged = merge_fingerprint(tmp_path, stored, new_fp(overrides=["pvm_arithmetic=scalar"], settings=scalar))
+    assert merged["overrides"] == ["pvm_arithmetic=scalar"] and merged["settings"] == scalar
+    with pytest.raises(CampaignError, match=r"made with dt = 0.3, this campaign's use 0.4"):
+        merge_fingerprint(tmp_path, stored, new_fp(overrides=["dt=0.4"],
+                                                   settings={"a": {"dt": 0.4, "pvm_arithmetic": "scalar"}}))
+
+
 def test_a_stored_runs_own_budget_is_not_compared(tmp_path):
     """An OMPL run reports the budget the runner gave it (ompl_budget), not the scenario's."""
     stored = {key: value for key, value in new_fp().items() if key != "settings"}
@@ -190,7 +202,7 @@ def test_a_manifest_without_a_fixed_key_means_its_default(tmp_path):
         merge_fingerprint(tmp_path, stored, new_fp(refine=False))
 
 
-@pytest.mark.parametrize("key, old, new", [("overrides", ["dt=0.4"], []), ("smooth", True, False),
+@pytest.mark.parametrize("key, old, new", [("smooth", True, False),
                                            ("ompl_budget", None, 5.0), ("grid_keys", ["dt"], ["dt", "gu"])])
 def test_a_different_fixed_setting_is_refused_naming_both_values(tmp_path, key, old, new):
     with pytest.raises(CampaignError) as info:

@@ -277,7 +277,7 @@ def test_a_changed_setting_is_refused_and_nothing_is_written(tiny):
     before = {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()}
     import dataclasses
     other = dataclasses.replace(config, overrides=("smooth_sweeps=3",))
-    with pytest.raises(cc.CampaignError, match="smooth_sweeps=2"):
+    with pytest.raises(cc.CampaignError, match="made with smooth_sweeps = 2, this campaign's use 3"):
         cp.run_campaign(other, out, command="test", progress=False, log=lambda *_: None)
     with pytest.raises(cc.CampaignError, match="refine"):
         cp.run_campaign(dataclasses.replace(config, refine=True), out, command="test", progress=False,
