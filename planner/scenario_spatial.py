@@ -8,7 +8,7 @@ inertial axes.  Positions are inertial, with the origin at the satellite's CoM a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,10 @@ from .spatial.quaternion import quat_angle
 
 __all__ = ["BoxObstacle", "SphereObstacle", "SpatialStart", "SpatialGoal", "SpatialScenario",
            "load_spatial_scenario", "load_any_scenario", "quaternion_from_matrix", "quaternion_angle"]
+
+
+_SPATIAL_DEFAULTS = PlannerSettings(pvm_arithmetic=SPATIAL_PVM_ARITHMETIC)
+"""A spatial scenario's settings before its [planner] table (frozen, so shared)."""
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,7 @@ class SpatialScenario:
     goal: SpatialGoal
     margin: float
     obstacles: tuple
-    settings: PlannerSettings = field(default_factory=lambda: PlannerSettings(pvm_arithmetic=SPATIAL_PVM_ARITHMETIC))
+    settings: PlannerSettings = _SPATIAL_DEFAULTS
     kind = "spatial"
 
 
@@ -201,9 +205,8 @@ def load_spatial_scenario(path: Path | str) -> SpatialScenario:
     margin = c.number("margin", nonnegative=True)
     c.done()
     obstacles = _obstacles(path, root)
-    base = PlannerSettings(pvm_arithmetic=SPATIAL_PVM_ARITHMETIC)
-    settings = settings_from_table(path, root.sub("planner"), base) if root.has("planner") \
-        else (root.raw("planner", "", default=None), base)[1]
+    settings = settings_from_table(path, root.sub("planner"), _SPATIAL_DEFAULTS) if root.has("planner") \
+        else (root.raw("planner", "", default=None), _SPATIAL_DEFAULTS)[1]
     check_settings_for_robot(path, "spatial", settings)
     root.done()
     return SpatialScenario(name=name, path=str(path), robot=robot, duration=duration, start=start, goal=goal,

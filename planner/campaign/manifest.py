@@ -123,13 +123,17 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
         merged[key] = {**old, **new[key]}
     # What each scenario's stored runs used: the manifest's record, or for a scenario it does not
     # hold (a manifest from before manifests held settings, or from a later session), its runs'.
-    old = {name: {**PlannerSettings.ABSENT_MEANS, **values} for name, values in stored.get("settings", {}).items()}
+    # A setting such a record lacks is what PlannerSettings.ABSENT_MEANS says, or unknown.
+    old = dict(stored.get("settings", {}))
     old.update(_settings_of_runs(out, [name for name in new["settings"] if name not in old]))
     for name, values in new["settings"].items():
-        differ = [k for k, v in values.items() if k in old.get(name, {}) and old[name][k] != v]
+        if name not in old:
+            continue                    # no run of it yet
+        made = {**PlannerSettings.ABSENT_MEANS, **old[name]}
+        differ = [k for k, v in values.items() if k in made and made[k] != v]
         if differ:
             k = differ[0]
-            raise CampaignError(f"{where}: the runs of {name!r} in this folder were made with {k} = {old[name][k]!r}, "
+            raise CampaignError(f"{where}: the runs of {name!r} in this folder were made with {k} = {made[k]!r}, "
                                 f"this campaign's use {values[k]!r} (a changed default or override); use another "
                                 f"--out")
     merged["settings"] = {**stored.get("settings", {}), **new["settings"]}
@@ -138,9 +142,7 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
 
 def _settings_of_runs(out: Path, names) -> dict:
     """{scenario name: the settings its first stored run reports} for the scenarios ``names``,
-    whose settings the manifest does not hold (written before manifests held them); a setting such
-    a run does not report is what PlannerSettings.ABSENT_MEANS says it used, or unknown (left out),
-    and the per-run ones (PER_RUN) are left out."""
+    whose settings the manifest does not hold (written before manifests held them)."""
     found: dict[str, dict] = {}
     for path in finished_runs(out):
         name = path.relative_to(Path(out) / "runs").parts[0]
@@ -150,8 +152,7 @@ def _settings_of_runs(out: Path, names) -> dict:
             except (OSError, ValueError):
                 continue                # an unreadable run is the tables' business, not this check's
             if isinstance(settings, dict):
-                found[name] = {k: v for k, v in {**PlannerSettings.ABSENT_MEANS, **settings}.items()
-                               if k not in PER_RUN}
+                found[name] = settings
     return found
 
 

@@ -164,4 +164,4 @@ def test_a_spatial_scenario_takes_the_scalar_pvm_by_default_and_a_planar_one_the
     assert load_scenario(REPO / "params" / "scenarios" / "scenario_a.toml").settings.pvm_arithmetic == "lanes"
     # A SpatialScenario made in code without settings gets the scalar one too.
     field = next(f for f in dataclasses.fields(SpatialScenario) if f.name == "settings")
-    assert field.default_factory().pvm_arithmetic == "scalar"
+    assert field.default.pvm_arithmetic == "scalar"
