@@ -22,6 +22,7 @@
 
    Hand-written, compiled beside each planar robot's generated code: model_config.h (generated)
    names the robot's functions and sizes (SR_FN, SR_SZ, SR_NJ, SR_SUBSTEPS). */
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -46,13 +47,18 @@
 #define SR_RES SR_MAX(SR_MAX(SR_SZ(extend_pvm, RES), SR_SZ(propagate, RES)), SR_MAX(SR_SZ(tip_pose, RES), 2))
 
 /* An inner node or a leaf of a search tree's k-d tree.  A leaf's rows (scaled nodes) are a block
-   of SR_LEAF rows in `points`, of which the first n are used. */
+   of SR_LEAF rows in `points`, of which the first n are used.  An inner node's children are
+   consecutive, right then left, so a search step reads their boxes from one stretch of memory.
+   The boxes are floats rounded outward (sr_box_add): a box's distance then still never exceeds
+   that of a row inside it, and a node takes 96 bytes instead of 176 for the 3-joint arm; the
+   search reads a few of them per level. */
 struct sr_kd_node {
-  long long left, right;            /* children; -1 for a leaf */
-  long long block, n;               /* a leaf's block and its rows */
-  long long axis;
+  long long right;                  /* children right and right + 1 (left); -1 for a leaf */
+  long long block;                  /* a leaf's block */
+  int n;                            /* a leaf's rows */
+  int axis;
   double split;                     /* rows below it on `axis` went left, the others right */
-  double box_lo[SR_D], box_hi[SR_D];    /* the bounding box of its rows */
+  float box_lo[SR_D], box_hi[SR_D];     /* a box containing its rows */
 };
 
 typedef struct {                    /* mirrored by planner/search/kernel.py (sizes checked) */
@@ -154,17 +160,35 @@ static void sr_box_reset(struct sr_kd_node* n) {
   for (k = 0; k < SR_D; ++k) { n->box_lo[k] = INFINITY; n->box_hi[k] = -INFINITY; }
 }
 
+/* The largest float not above x, and the smallest not below it (x not NaN). */
+static float sr_float_down(double x) {
+  float f;
+  if (x >= FLT_MAX) return FLT_MAX;
+  if (x < -FLT_MAX) return -INFINITY;
+  f = (float)x;
+  return (double)f > x ? nextafterf(f, -INFINITY) : f;
+}
+
+static float sr_float_up(double x) {
+  float f;
+  if (x <= -FLT_MAX) return -FLT_MAX;
+  if (x > FLT_MAX) return INFINITY;
+  f = (float)x;
+  return (double)f < x ? nextafterf(f, INFINITY) : f;
+}
+
+/* Widen the box to contain x: its float bounds are rounded outward. */
 static void sr_box_add(struct sr_kd_node* n, const double* x) {
   int k;
   for (k = 0; k < SR_D; ++k) {
-    if (x[k] < n->box_lo[k]) n->box_lo[k] = x[k];
-    if (x[k] > n->box_hi[k]) n->box_hi[k] = x[k];
+    if (x[k] < n->box_lo[k]) n->box_lo[k] = sr_float_down(x[k]);
+    if (x[k] > n->box_hi[k]) n->box_hi[k] = sr_float_up(x[k]);
   }
 }
 
 static long long sr_new_leaf(sr_search_tree* t) {
   struct sr_kd_node* n = t->kd + t->kd_used;
-  n->left = n->right = -1;
+  n->right = -1;
   n->block = t->blocks_used++;
   n->n = 0; n->axis = 0; n->split = 0.0;
   sr_box_reset(n);
@@ -178,8 +202,19 @@ static void sr_leaf_append(sr_search_tree* t, struct sr_kd_node* leaf, long long
   sr_box_add(leaf, x);
 }
 
-static int sr_widest(const double* lo, const double* hi) {
+/* The axis along which the rows idx[0..count) spread widest. */
+static int sr_widest(const sr_search_tree* t, const long long* idx, long long count) {
+  double lo[SR_D], hi[SR_D];
+  long long i;
   int k, axis = 0;
+  for (k = 0; k < SR_D; ++k) { lo[k] = INFINITY; hi[k] = -INFINITY; }
+  for (i = 0; i < count; ++i) {
+    const double* x = t->scaled + idx[i] * SR_D;
+    for (k = 0; k < SR_D; ++k) {
+      if (x[k] < lo[k]) lo[k] = x[k];
+      if (x[k] > hi[k]) hi[k] = x[k];
+    }
+  }
   for (k = 1; k < SR_D; ++k)
     if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
   return axis;
@@ -203,13 +238,13 @@ static void sr_select(const sr_search_tree* t, long long* idx, long long n, long
 
 /* Make leaf `id` hold the `count` nodes idx[0..count) (its rows, or all nodes in a rebuild):
    while there are more than `leaf_rows`, it becomes an inner node split at the median of the
-   widest side of its cell, cell_lo..cell_hi (the left child keeps its block).  Boxes are
-   computed bottom up: a leaf's from its rows, an inner node's as the union of its children's. */
-static void sr_kd_fill(sr_search_tree* t, long long id, long long* idx, long long count, long long leaf_rows,
-                       const double* cell_lo, const double* cell_hi) {
+   rows' widest spread (the left child keeps its block).  Splitting the rows' own box rather than
+   the node's cell (the box cut by the splits above) leaves the search fewer nodes and rows to
+   visit.  Boxes are computed bottom up: a leaf's from its rows, an inner node's as the union of
+   its children's. */
+static void sr_kd_fill(sr_search_tree* t, long long id, long long* idx, long long count, long long leaf_rows) {
   struct sr_kd_node *n = t->kd + id, *left, *right;
-  double child_lo[SR_D], child_hi[SR_D];
-  long long i, m = count / 2;
+  long long i, m = count / 2, r;
   int k, axis;
   if (count <= leaf_rows) {
     n->n = 0;
@@ -217,24 +252,20 @@ static void sr_kd_fill(sr_search_tree* t, long long id, long long* idx, long lon
     for (i = 0; i < count; ++i) sr_leaf_append(t, n, idx[i], t->scaled + idx[i] * SR_D);
     return;
   }
-  n->axis = axis = sr_widest(cell_lo, cell_hi);
+  n->axis = axis = sr_widest(t, idx, count);
   sr_select(t, idx, count, m, axis);
   n->split = t->scaled[idx[m] * SR_D + axis];
-  n->right = sr_new_leaf(t);
-  n->left = t->kd_used++;
-  left = t->kd + n->left;
-  right = t->kd + n->right;
+  r = sr_new_leaf(t);
+  ++t->kd_used;                  /* the left child, r + 1 */
+  n->right = r;
+  right = t->kd + r;
+  left = right + 1;
   *left = *n;
-  left->left = left->right = -1;
+  left->right = -1;
   n->block = -1;
   n->n = 0;
-  memcpy(child_lo, cell_lo, sizeof child_lo);
-  memcpy(child_hi, cell_hi, sizeof child_hi);
-  child_hi[axis] = n->split;
-  sr_kd_fill(t, n->left, idx, m, leaf_rows, child_lo, child_hi);
-  child_hi[axis] = cell_hi[axis];
-  child_lo[axis] = n->split;
-  sr_kd_fill(t, n->right, idx + m, count - m, leaf_rows, child_lo, child_hi);
+  sr_kd_fill(t, r + 1, idx, m, leaf_rows);
+  sr_kd_fill(t, r, idx + m, count - m, leaf_rows);
   for (k = 0; k < SR_D; ++k) {
     n->box_lo[k] = left->box_lo[k] < right->box_lo[k] ? left->box_lo[k] : right->box_lo[k];
     n->box_hi[k] = left->box_hi[k] > right->box_hi[k] ? left->box_hi[k] : right->box_hi[k];
@@ -243,16 +274,11 @@ static void sr_kd_fill(sr_search_tree* t, long long id, long long* idx, long lon
 
 /* Nodes [0, count) (their scaled rows written) into a balanced tree. */
 static void sr_kd_rebuild(sr_search_tree* t, long long count) {
-  struct sr_kd_node all;         /* the box of all rows: the root's cell */
   long long i;
-  sr_box_reset(&all);
-  for (i = 0; i < count; ++i) {
-    t->order[i] = i;
-    sr_box_add(&all, t->scaled + i * SR_D);
-  }
+  for (i = 0; i < count; ++i) t->order[i] = i;
   t->kd_used = t->blocks_used = 0;
   t->root = sr_new_leaf(t);
-  sr_kd_fill(t, t->root, t->order, count, SR_BUILD_LEAF, all.box_lo, all.box_hi);
+  sr_kd_fill(t, t->root, t->order, count, SR_BUILD_LEAF);
   t->rebuild_at = 4 * count > SR_FIRST_REBUILD ? 4 * count : SR_FIRST_REBUILD;
 }
 
@@ -260,19 +286,17 @@ static void sr_kd_rebuild(sr_search_tree* t, long long count) {
 static void sr_kd_insert(sr_search_tree* t, long long i) {
   const double* x = t->scaled + i * SR_D;
   long long id = t->root, k, idx[SR_LEAF + 1];
-  struct sr_kd_node *n, cell;     /* a full leaf's box and x: the cell it is split in */
-  while (t->kd[id].left >= 0) {
+  struct sr_kd_node* n;
+  while (t->kd[id].right >= 0) {
     n = t->kd + id;
     sr_box_add(n, x);
-    id = x[n->axis] < n->split ? n->left : n->right;
+    id = x[n->axis] < n->split ? n->right + 1 : n->right;
   }
   n = t->kd + id;
   if (n->n < SR_LEAF) { sr_leaf_append(t, n, i, x); return; }
   for (k = 0; k < SR_LEAF; ++k) idx[k] = t->perm[n->block * SR_LEAF + k];
   idx[SR_LEAF] = i;
-  cell = *n;
-  sr_box_add(&cell, x);
-  sr_kd_fill(t, id, idx, SR_LEAF + 1, SR_LEAF / 2 + 1, cell.box_lo, cell.box_hi);
+  sr_kd_fill(t, id, idx, SR_LEAF + 1, SR_LEAF / 2 + 1);
 }
 
 static void sr_consider(long long node, double d2, long long* best, double* best_d2) {
@@ -282,8 +306,8 @@ static void sr_consider(long long node, double d2, long long* best, double* best
 /* ---- squared distances ----
    Every one is summed in the same order: two lanes (the even and the odd coordinates), each in
    sequence, then the two lanes.  A box's distance then never exceeds that of a row inside it,
-   rounding included (every rounded difference, square and sum is monotone), so pruning by it
-   is exact.  With SSE2 the lanes are those of a register, and a box needs no branches (they
+   rounding included (every rounded difference, square and sum is monotone, and the float bounds
+   lie outside the rows), so pruning by it is exact.  With SSE2 the lanes are those of a register, and a box needs no branches (they
    would be mispredicted half the time); without, the same sums in plain C. */
 #define SR_CP (SR_C & ~1)           /* the configuration's coordinates, rounded down to a pair */
 
@@ -296,10 +320,14 @@ static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int
   __m128d e = _mm_sub_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k));
   return _mm_add_pd(acc, _mm_mul_pd(e, e));
 }
+/* Two floats as two doubles (exactly). */
+static __m128d sr_load_floats(const float* f) {
+  return _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64((const __m128i*)f)));
+}
 /* acc + (x's distance to [lo, hi])^2 over coordinates k, k + 1 */
-static sr_lanes sr_add_gap2(sr_lanes acc, const double* lo, const double* hi, const double* x, int k) {
+static sr_lanes sr_add_gap2(sr_lanes acc, const float* lo, const float* hi, const double* x, int k) {
   __m128d xv = _mm_loadu_pd(x + k);
-  __m128d e = _mm_max_pd(_mm_max_pd(_mm_sub_pd(_mm_loadu_pd(lo + k), xv), _mm_sub_pd(xv, _mm_loadu_pd(hi + k))),
+  __m128d e = _mm_max_pd(_mm_max_pd(_mm_sub_pd(sr_load_floats(lo + k), xv), _mm_sub_pd(xv, sr_load_floats(hi + k))),
                          _mm_setzero_pd());
   return _mm_add_pd(acc, _mm_mul_pd(e, e));
 }
@@ -312,10 +340,11 @@ static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int
   for (j = 0; j < 2; ++j) acc.v[j] += (a[k + j] - b[k + j]) * (a[k + j] - b[k + j]);
   return acc;
 }
-static sr_lanes sr_add_gap2(sr_lanes acc, const double* lo, const double* hi, const double* x, int k) {
+static sr_lanes sr_add_gap2(sr_lanes acc, const float* lo, const float* hi, const double* x, int k) {
   int j;
   for (j = 0; j < 2; ++j) {
-    double e = x[k + j] < lo[k + j] ? lo[k + j] - x[k + j] : (x[k + j] > hi[k + j] ? x[k + j] - hi[k + j] : 0.0);
+    double l = lo[k + j], h = hi[k + j];
+    double e = x[k + j] < l ? l - x[k + j] : (x[k + j] > h ? x[k + j] - h : 0.0);
     acc.v[j] += e * e;
   }
   return acc;
@@ -350,7 +379,7 @@ static void sr_kd_search(const sr_search_tree* t, long long id, double box_d2, c
   long long i;
   double dl, dr;
   if (box_d2 > *best_d2) return;
-  if (n->left < 0) {
+  if (n->right < 0) {
     for (i = n->block * SR_LEAF; i < n->block * SR_LEAF + n->n; ++i) {
       const double* p = t->points + i * SR_D;
       sr_lanes acc = sr_add_dist2(sr_lanes_zero(), p, x, 0, SR_CP);
@@ -359,14 +388,14 @@ static void sr_kd_search(const sr_search_tree* t, long long id, double box_d2, c
     }
     return;
   }
-  dl = sr_box_dist2(t->kd + n->left, x);
+  dl = sr_box_dist2(t->kd + n->right + 1, x);
   dr = sr_box_dist2(t->kd + n->right, x);
   if (dl <= dr) {
-    sr_kd_search(t, n->left, dl, x, best, best_d2);
+    sr_kd_search(t, n->right + 1, dl, x, best, best_d2);
     sr_kd_search(t, n->right, dr, x, best, best_d2);
   } else {
     sr_kd_search(t, n->right, dr, x, best, best_d2);
-    sr_kd_search(t, n->left, dl, x, best, best_d2);
+    sr_kd_search(t, n->right + 1, dl, x, best, best_d2);
   }
 }
 

@@ -208,6 +208,24 @@ def test_nearest_within_finds_the_nearest_node_inside_the_bound():
         np.testing.assert_array_equal(j[inside], brute[inside].argmin(axis=1))
 
 
+def test_nearest_within_is_exact_below_float_resolution_and_beyond_float_range():
+    """The k-d tree's boxes are floats rounded outward: rows closer together than a float can tell
+    apart, and rows beyond the float range, are still found exactly (a box rounded to the nearest
+    float would leave some of its own rows outside and prune them)."""
+    model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
+    rng = np.random.default_rng(11)
+    dim = model.node_size
+    for centre, spread in ((1.0, 1e-10), (-3.0e38, 1e24), (5.0e39, 1e27), (0.0, 1e-42)):
+        nodes = centre + spread * rng.normal(size=(3000, dim))
+        queries = np.vstack([nodes[rng.integers(0, len(nodes), 200)],
+                             centre + spread * rng.normal(size=(200, dim))])
+        scale = np.ones(dim)
+        d, j = nearest_within(model, nodes, queries, scale, np.inf)
+        brute = np.linalg.norm((queries[:, None] - nodes[None]) * scale, axis=2)
+        np.testing.assert_array_equal(brute[np.arange(len(queries)), j], brute.min(axis=1))
+        assert np.all(d[:200] == 0.0)
+
+
 def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input():
     model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
     dim, ones = model.node_size, np.ones(model.node_size)
