@@ -186,3 +186,28 @@ SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* co
   out[1] = obst; out[2] = self; out[3] = radius;
   return 0;
 }
+
+/* The report's clearance: for each of n configurations given by their points (points[k], NP rows
+   (x, y) of joint_positions) and satellite angle, out[k] = the least Euclidean distance of the
+   links and the satellite box to the obstacles (n_obst rows as above; the report passes the real,
+   uninflated ones), 0 where a body meets one (touching included), +inf without obstacles.  The
+   same figures as planner/validity/reference.py's clearance, which it is tested against. */
+SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, const double* points,
+                                       const double* obstacles, casadi_int n_obst, const double* sat_half,
+                                       double* out) {
+  casadi_int k, i, m;
+  for (k = 0; k < n; ++k) {
+    const double* p = points + k * 2 * NP;
+    double co = cos(sat_angle[k]), si = sin(sat_angle[k]), d = INFINITY;
+    for (m = 0; m < n_obst && d > 0.0; ++m) {
+      const double* o = obstacles + 6 * m;
+      for (i = 1; i <= NJ && d > 0.0; ++i)
+        d = seg_box(p + 2 * i, p + 2 * (i + 1), o, o[2], o[3], o[4], o[5])
+                ? 0.0 : fmin(d, dist_seg_box(p + 2 * i, p + 2 * (i + 1), o, o[2], o[3], o[4], o[5]));
+      if (d > 0.0)
+        d = box_box(p, co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5])
+                ? 0.0 : fmin(d, dist_box_box(p, co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5]));
+    }
+    out[k] = d;
+  }
+}

@@ -1,6 +1,6 @@
 """The planner's validity checker: the compiled kernel (``modelgen/kernels/collision.c``) behind
 the interface of :class:`planner.validity.reference.CollisionChecker`, which stays the reference
-it is tested against and serves the clearance figures."""
+it is tested against."""
 from __future__ import annotations
 
 import ctypes
@@ -81,7 +81,14 @@ class CompiledChecker:
         self.limits = np.column_stack([reference.joint_lower, reference.joint_upper]).ravel()
         self.obstacles = np.column_stack([reference.obstacle_center, reference.obstacle_cos,
                                           reference.obstacle_sin, reference.inflated_half]).reshape(-1, 6)
-        self.sat_half = np.asarray(reference.satellite_half, dtype=float)
+        self.sat_half = np.ascontiguousarray(reference.satellite_half, dtype=float)
+        self._real_obstacles = np.ascontiguousarray(
+            np.column_stack([reference.obstacle_center, reference.obstacle_cos, reference.obstacle_sin,
+                             reference.obstacle_half]).reshape(-1, 6))
+        self._clearance = model.lib[f"{model.robot.c_name}_points_clearance"]
+        self._clearance.argtypes = [_c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, _c_int,
+                                    ctypes.c_void_p, ctypes.c_void_p]
+        self._clearance.restype = None
 
     def valid_config_rows(self, model, configs, com):
         """Configurations as rows (Θ, θ_1..θ_n), shape (N, 1+n): the planner's own layout."""
@@ -110,4 +117,13 @@ class CompiledChecker:
         return self.reference.valid_points(sat_angle, points)
 
     def clearance(self, sat_angle, points):
-        return self.reference.clearance(sat_angle, points)
+        """The reference's clearance (the least distance of the bodies to the real obstacles, 0 where
+        they meet), computed by the kernel's points_clearance."""
+        single, sat, pts = self.reference._states(sat_angle, points)
+        out = np.empty(len(pts))
+        if len(pts):
+            pts = np.ascontiguousarray(pts, dtype=np.float64)
+            sat = np.ascontiguousarray(sat, dtype=np.float64)
+            self._clearance(len(pts), sat.ctypes.data, pts.ctypes.data, self._real_obstacles.ctypes.data,
+                            len(self._real_obstacles), self.sat_half.ctypes.data, out.ctypes.data)
+        return out[0] if single else out

@@ -314,3 +314,25 @@ def test_bound_checker_answers_as_the_batched_kernel(model, setup):
         assert bound.all_valid(cfg[:k]) == bool(expected[:k].all())
     valid_rows = cfg[expected]
     assert bound.all_valid(valid_rows) and not bound.all_valid(np.vstack([valid_rows, cfg[~expected][:1]]))
+
+
+def test_clearance_is_the_references(model, setup):
+    """The report's clearance to the real obstacles (the kernel's points_clearance) against the
+    reference's: the same distances where the bodies are clear, 0 where they meet one, and the
+    reference's shapes of answer for one configuration and for a batch."""
+    sc, ref, compiled, com = setup
+    rng = np.random.default_rng(31)
+    cfg = np.column_stack([rng.uniform(-math.pi, math.pi, 4000),
+                           rng.uniform(ref.joint_lower - 0.1, ref.joint_upper + 0.1, (4000, model.n))])
+    pts = model.joint_positions(cfg[:, 0], cfg[:, 1:], com)
+    expected, got = ref.clearance(cfg[:, 0], pts), compiled.clearance(cfg[:, 0], pts)
+    assert got.shape == expected.shape == (4000,)
+    meets = expected == 0.0
+    assert 0.02 < meets.mean() < 0.9 and expected.max() > 0.1     # both kinds of answer are common
+    np.testing.assert_array_equal(got == 0.0, meets)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-13)
+    one = compiled.clearance(float(cfg[7, 0]), pts[7])
+    assert np.ndim(one) == 0 and one == got[7]
+    assert compiled.clearance(cfg[:0, 0], pts[:0]).shape == (0,)
+    with pytest.raises(ValueError, match="points must be"):
+        compiled.clearance(cfg[:3, 0], pts[:3, :2])
