@@ -28,10 +28,13 @@ from .settings import (
     OPT_GROUPS,
     PORTABLE_ENV,
     UNIT_FLAGS,
+    WIDE_DROP,
+    WIDE_LANES,
 )
 
 __all__ = ["KERNELS", "COMPILER", "kernel_sources", "generated_sources", "compile_into", "build_stamp", "flags",
-           "native_requested", "machine_flags", "requested_flags", "cpu_fingerprint", "stamp_matches"]
+           "native_requested", "machine_flags", "requested_flags", "cpu_fingerprint", "stamp_matches",
+           "native_has_avx512", "wide_lane_flags"]
 
 KERNELS = Path(__file__).resolve().parent / "kernels"
 COMPILER = "cc"
@@ -85,6 +88,37 @@ def requested_flags() -> list[str]:
     return [*LIBRARY_FLAGS, *(NATIVE_FLAGS if native_requested() else ())]
 
 
+@functools.cache
+def _native_defines(compiler: str) -> frozenset[str]:
+    """The macros the compiler predefines for ``-march=native`` (empty if it refuses the flag)."""
+    try:
+        proc = subprocess.run([compiler, "-march=native", "-dM", "-E", "-x", "c", os.devnull],
+                              capture_output=True, text=True)
+    except OSError:
+        return frozenset()
+    if proc.returncode != 0:
+        return frozenset()
+    return frozenset(line.split()[1] for line in proc.stdout.splitlines() if line.startswith("#define "))
+
+
+def native_has_avx512() -> bool:
+    """Whether this CPU, as the compiler sees it with ``-march=native``, has AVX-512F."""
+    return "__AVX512F__" in _native_defines(COMPILER)
+
+
+def wide_lane_flags(robot) -> list[str]:
+    """The flags of a planar model's lane unit compiled :data:`WIDE_LANES` wide (the torque
+    permutation's groups, modelgen/kernels/lanes.c), or [] where a build has no wide unit: a
+    portable build, or a CPU without AVX-512.  The unit's functions are renamed ``*_wide``, and
+    its SR_LANES replaced by ``lane_wide.h``."""
+    if not native_requested() or not native_has_avx512():
+        return []
+    c = robot.c_name
+    return [*UNIT_FLAGS["_lanes"], *(f for f in machine_flags() if f not in WIDE_DROP), "-ffp-contract=off",
+            f"-DSR_WIDE_LANES={WIDE_LANES}", "-include", "lane_wide.h",
+            f"-D{c}_rhs_lanes={c}_rhs_lanes_wide", f"-D{c}_rate_lanes={c}_rate_lanes_wide"]
+
+
 def cpu_fingerprint() -> str:
     """What a native build depends on: the architecture and, on Linux, the CPU's feature flags."""
     parts = [platform.machine()]
@@ -115,7 +149,12 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     for src in generated_sources(robot, folder):
         group = src.stem[len(robot.c_name):]
         units.append((src, levels[group], [*UNIT_FLAGS.get(group, ()), *(hot if group in NATIVE_UNITS else [])]))
-    units += [(src, KERNEL_OPT, hot if "kernels" in NATIVE_UNITS else []) for src in kernel_sources(robot)]
+    lane_unit = folder / f"{robot.c_name}_lanes.c"
+    wide = wide_lane_flags(robot) if lane_unit.exists() else []
+    if wide:
+        units.append((lane_unit, levels["_lanes"], wide))
+    kernel_extra = [*(hot if "kernels" in NATIVE_UNITS else []), *([f"-DSR_WIDE_LANES={WIDE_LANES}"] if wide else [])]
+    units += [(src, KERNEL_OPT, kernel_extra) for src in kernel_sources(robot)]
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, (src, _, _) in enumerate(units)]
         jobs = [[COMPILER, opt, *CFLAGS, *extra, "-I", str(folder), "-I", str(KERNELS), "-c", str(src), "-o", str(obj)]
@@ -133,14 +172,14 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     stamp = lib.parent / "stamp.json"
     fd, tmp_stamp = tempfile.mkstemp(prefix=".stamp.", suffix=".tmp", dir=lib.parent)
     with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": hot}) + "\n")
+        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": hot, "wide_lanes": wide or None}) + "\n")
     os.replace(tmp_stamp, stamp)
     return lib
 
 
 def build_stamp(robot, folder: Path) -> dict:
     sources = [*generated_sources(robot, folder), folder / f"{robot.c_name}.h", folder / "model_config.h",
-               *kernel_sources(robot), KERNELS / "kernels.h", KERNELS / "lane_math.h"]
+               *kernel_sources(robot), KERNELS / "kernels.h", KERNELS / "lane_math.h", KERNELS / "lane_wide.h"]
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
             "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),
@@ -149,6 +188,7 @@ def build_stamp(robot, folder: Path) -> dict:
 
 def stamp_matches(robot, folder: Path, recorded: dict) -> bool:
     """Whether a library's recorded stamp is the one a build now would write (``machine_flags``,
-    what the compiler accepted, is a record, not a condition)."""
-    recorded = {k: v for k, v in recorded.items() if k != "machine_flags"}
+    what the compiler accepted, and ``wide_lanes``, the wide lane unit's flags, are records, not
+    conditions: both follow from the CPU, which the stamp holds)."""
+    recorded = {k: v for k, v in recorded.items() if k not in ("machine_flags", "wide_lanes")}
     return recorded == build_stamp(robot, folder)

@@ -70,6 +70,15 @@ def opt_group(kind: str, joints: int) -> str:
 
 
 LANES = 4           # propagations per lane call: a 256-bit vector of doubles (AVX2)
+# On a CPU with AVX-512 the lane unit is also compiled WIDE_LANES wide, in 512-bit vectors, for the
+# torque permutation's groups (modelgen/kernels/lanes.c, propagate_lanes).  There a wide group costs
+# about 1.2 narrow ones (the 3-joint right-hand side: 27 and 44 ns per lane, measured on an AMD EPYC
+# with AVX-512), so 27 torques take 3 wide groups and a narrow one instead of 7 narrow groups; with
+# AVX2 only, it would cost 2.  The PVM's lane calls (one or two extensions) stay narrow.  The wide
+# unit leaves out WIDE_DROP of the native flags; its doubles are the narrow unit's (ISO C, no
+# contraction), which the tests check, and the stamp records whether a library has it.
+WIDE_LANES = 8
+WIDE_DROP = ("-mno-avx512f",)
 # Planar robots with more joints get no lane unit: their torque permutation (3^7 = 2187 and more
 # propagations an extension) is too dear to plan with anyway, and the unit's compile time grows
 # with the right-hand side (a 10-joint one doubled the model's compile, 15 to 28 s).  Their

@@ -11,7 +11,11 @@
    sines differ by (below an ulp each).  A group whose right-hand side meets an angle beyond
    lane_math.h's range (a state gone far off, or not finite) is computed again by the generated
    function, lane by lane, so it gets libm's answer.  A model without the lane unit (more joints
-   than modelgen.settings.LANE_MAX_JOINTS) calls the generated functions one at a time. */
+   than modelgen.settings.LANE_MAX_JOINTS) calls the generated functions one at a time.
+   On a CPU with AVX-512 the lane unit is compiled a second time, SR_WIDE_LANES wide
+   (<robot>_rhs_lanes_wide, <robot>_rate_lanes_wide; modelgen/compile.py), and propagate_lanes
+   runs its groups in it where more than SR_LANES propagations are left; every propagation still
+   gets the doubles of the SR_LANES groups (see propagate_lanes). */
 #include <string.h>
 
 #include "model_config.h"
@@ -21,64 +25,82 @@
 
 #if SR_HAS_LANES
 #define LN_Z (1 + 2 * SR_NJ)          /* the reduced state (Θ, q, dq) */
+#ifdef SR_WIDE_LANES                  /* the lane unit compiled a second time, that wide (AVX-512) */
+#define LN_MAX_W SR_WIDE_LANES
+int SR_FN(rhs_lanes_wide)(const double* restrict in_z, const double* restrict in_u, double* restrict out_dz);
+int SR_FN(rate_lanes_wide)(const double* restrict in_z, double* restrict out_dsat_angle);
+#else
+#define LN_MAX_W SR_LANES
+#endif
+
+/* A lane unit's right-hand side and satellite rate, and the lanes they evaluate at once: the
+   arrays are laid out [row][lane], lane l of row k at k * width + l. */
+typedef struct {
+  int width;
+  int (*rhs)(const double* restrict, const double* restrict, double* restrict);
+  int (*rate)(const double* restrict, double* restrict);
+} ln_unit;
 
 /* out = base + scale * step, row by row, scale per lane: the RK4's intermediate states, and its
    sum of stages (acc + 2. * k as the generated RK4 adds them; acc + 1. * k is acc + k, the product
    exact). */
-static void ln_axpy(double (*out)[SR_LANES], double (*base)[SR_LANES], const double* scale,
-                    double (*step)[SR_LANES]) {
+static void ln_axpy(int w, double* out, const double* base, const double* scale, const double* step) {
   int k, l;
   for (k = 0; k < LN_Z; ++k) {
 #pragma omp simd
-    for (l = 0; l < SR_LANES; ++l) out[k][l] = base[k][l] + scale[l] * step[k][l];
+    for (l = 0; l < w; ++l) out[k * w + l] = base[k * w + l] + scale[l] * step[k * w + l];
   }
 }
 
-/* SR_LANES propagations, lane l from node x0[l] under torque u[.][l] for dt[l]; row s of lane l's
-   states is states[(l * SR_SUBSTEPS + s) * LN_D].  Returns 1 if an angle was beyond lane_math.h's
-   range (the lane functions' 1). */
-static int ln_propagate(const double* const* x0, double (*u)[SR_LANES], const double* dt, double* states) {
-  double z[LN_Z][SR_LANES], k1[LN_Z][SR_LANES], k2[LN_Z][SR_LANES], kn[LN_Z][SR_LANES];
-  double zt[LN_Z][SR_LANES], acc[LN_Z][SR_LANES], rate[SR_LANES];
-  double h[SR_LANES], h6[SR_LANES], h2[SR_LANES], two[SR_LANES], one[SR_LANES];
+/* unit.width propagations, lane l from node x0[l] under torque u[k * width + l] for dt[l]; row s of
+   lane l's states is states[(l * SR_SUBSTEPS + s) * LN_D].  Returns 1 if an angle was beyond
+   lane_math.h's range (the lane functions' 1).  The same operations whatever the width: a lane's
+   doubles do not depend on it. */
+static int ln_propagate(ln_unit unit, const double* const* x0, const double* u, const double* dt, double* states) {
+  double z[LN_Z * LN_MAX_W], k1[LN_Z * LN_MAX_W], k2[LN_Z * LN_MAX_W], kn[LN_Z * LN_MAX_W];
+  double zt[LN_Z * LN_MAX_W], acc[LN_Z * LN_MAX_W], rate[LN_MAX_W];
+  double h[LN_MAX_W], h6[LN_MAX_W], h2[LN_MAX_W], two[LN_MAX_W], one[LN_MAX_W];
+  const int w = unit.width;
   int s, k, l;
-  for (l = 0; l < SR_LANES; ++l) {
+  for (l = 0; l < w; ++l) {
     h[l] = dt[l] / 4.;                               /* as the generated RK4 divides them */
     h6[l] = h[l] / 6.;
     h2[l] = h[l] / 2.;
     two[l] = 2.;
     one[l] = 1.;
-    for (k = 0; k < LN_Z; ++k) z[k][l] = x0[l][k <= SR_NJ ? k : k + 1];   /* the node without its dΘ */
+    for (k = 0; k < LN_Z; ++k) z[k * w + l] = x0[l][k <= SR_NJ ? k : k + 1];   /* the node without its dΘ */
   }
-  if (SR_FN(rhs_lanes)(&z[0][0], &u[0][0], &k1[0][0])) return 1;
+  if (unit.rhs(z, u, k1)) return 1;
   for (s = 0; s < SR_SUBSTEPS; ++s) {
-    memcpy(acc, k1, sizeof acc);
-    ln_axpy(zt, z, h2, k1);
-    if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &k2[0][0])) return 1;
-    ln_axpy(acc, acc, two, k2);
-    ln_axpy(zt, z, h2, k2);
-    if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &kn[0][0])) return 1;
-    ln_axpy(acc, acc, two, kn);
-    ln_axpy(zt, z, h, kn);
-    if (SR_FN(rhs_lanes)(&zt[0][0], &u[0][0], &kn[0][0])) return 1;
-    ln_axpy(acc, acc, one, kn);
-    ln_axpy(z, z, h6, acc);
+    memcpy(acc, k1, sizeof(double) * LN_Z * w);
+    ln_axpy(w, zt, z, h2, k1);
+    if (unit.rhs(zt, u, k2)) return 1;
+    ln_axpy(w, acc, acc, two, k2);
+    ln_axpy(w, zt, z, h2, k2);
+    if (unit.rhs(zt, u, kn)) return 1;
+    ln_axpy(w, acc, acc, two, kn);
+    ln_axpy(w, zt, z, h, kn);
+    if (unit.rhs(zt, u, kn)) return 1;
+    ln_axpy(w, acc, acc, one, kn);
+    ln_axpy(w, z, z, h6, acc);
     /* A row's satellite rate is the next substep's k1[0]; the last row evaluates the rate. */
     if (s < SR_SUBSTEPS - 1) {
-      if (SR_FN(rhs_lanes)(&z[0][0], &u[0][0], &k1[0][0])) return 1;
-      for (l = 0; l < SR_LANES; ++l) rate[l] = k1[0][l];
-    } else if (SR_FN(rate_lanes)(&z[0][0], rate)) {
+      if (unit.rhs(z, u, k1)) return 1;
+      for (l = 0; l < w; ++l) rate[l] = k1[l];
+    } else if (unit.rate(z, rate)) {
       return 1;
     }
-    for (l = 0; l < SR_LANES; ++l) {
+    for (l = 0; l < w; ++l) {
       double* row = states + ((long long)l * SR_SUBSTEPS + s) * LN_D;
-      for (k = 0; k <= SR_NJ; ++k) row[k] = z[k][l];
+      for (k = 0; k <= SR_NJ; ++k) row[k] = z[k * w + l];
       row[SR_NJ + 1] = rate[l];
-      for (k = SR_NJ + 1; k < LN_Z; ++k) row[k + 1] = z[k][l];
+      for (k = SR_NJ + 1; k < LN_Z; ++k) row[k + 1] = z[k * w + l];
     }
   }
   return 0;
 }
+
+static const ln_unit LN_NARROW = {SR_LANES, SR_FN(rhs_lanes), SR_FN(rate_lanes)};
 
 #endif
 
@@ -133,29 +155,61 @@ static int ln_pvm_torque(const double* x0, const double* seed, const double* gai
   return SR_FN(pvm_torque)(arg, res, iw, w, 0) != 0;
 }
 
-SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
-                                     double* states) {
-  double lanes_u[SR_NJ][SR_LANES], dts[SR_LANES], out[SR_LANES * SR_SUBSTEPS * LN_D];
-  const double* starts[SR_LANES];
-  long long c;
+/* Propagations [c, c + used) of x0 under u for dt in one group of unit.width lanes (lanes past
+   `used` repeat its last torque).  Returns 1 if an angle was beyond lane_math.h's range, and then
+   writes nothing. */
+static int ln_group(ln_unit unit, const double* x0, const double* u, long long c, int used, double dt,
+                    double* states) {
+  double lanes_u[SR_NJ * LN_MAX_W], dts[LN_MAX_W], out[LN_MAX_W * SR_SUBSTEPS * LN_D];
+  const double* starts[LN_MAX_W];
   int k, l;
-  for (l = 0; l < SR_LANES; ++l) { starts[l] = x0; dts[l] = dt; }
-  for (c = 0; c < n; c += SR_LANES) {
-    int used = n - c < SR_LANES ? (int)(n - c) : SR_LANES;
-    for (l = 0; l < SR_LANES; ++l)                   /* a short last group repeats its last torque */
-      for (k = 0; k < SR_NJ; ++k) lanes_u[k][l] = u[(c + (l < used ? l : used - 1)) * SR_NJ + k];
-    if (ln_propagate(starts, lanes_u, dts, out)) {
+  for (l = 0; l < unit.width; ++l) {
+    starts[l] = x0;
+    dts[l] = dt;
+    for (k = 0; k < SR_NJ; ++k) lanes_u[k * unit.width + l] = u[(c + (l < used ? l : used - 1)) * SR_NJ + k];
+  }
+  if (ln_propagate(unit, starts, lanes_u, dts, out)) return 1;
+  memcpy(states + c * SR_SUBSTEPS * LN_D, out, sizeof(double) * used * SR_SUBSTEPS * LN_D);
+  return 0;
+}
+
+/* Propagations [c0, c0 + n) in groups of SR_LANES from c0; a group that meets an angle beyond
+   lane_math.h's range is propagated by the generated propagate, torque by torque. */
+static int ln_narrow(const double* x0, const double* u, long long c0, long long n, double dt, double* states) {
+  long long c;
+  int l;
+  for (c = c0; c < c0 + n; c += SR_LANES) {
+    int used = c0 + n - c < SR_LANES ? (int)(c0 + n - c) : SR_LANES;
+    if (ln_group(LN_NARROW, x0, u, c, used, dt, states))
       for (l = 0; l < used; ++l)
-        if (ln_propagate_one(x0, u + (c + l) * SR_NJ, dt, out + (long long)l * SR_SUBSTEPS * LN_D)) return 1;
-    }
-    memcpy(states + c * SR_SUBSTEPS * LN_D, out, sizeof(double) * used * SR_SUBSTEPS * LN_D);
+        if (ln_propagate_one(x0, u + (c + l) * SR_NJ, dt, states + (c + l) * SR_SUBSTEPS * LN_D)) return 1;
   }
   return 0;
 }
 
+SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
+                                     double* states) {
+#ifdef SR_WIDE_LANES
+  /* Groups of SR_WIDE_LANES while more than SR_LANES propagations are left (a wide group costs
+     about 1.2 narrow ones: 27 torques take 3 wide groups and a narrow one instead of 7 narrow).
+     They start at multiples of SR_LANES, and a wide group that meets an angle beyond the range is
+     done again by ln_narrow: every propagation gets the doubles it gets without the wide unit. */
+  static const ln_unit wide = {SR_WIDE_LANES, SR_FN(rhs_lanes_wide), SR_FN(rate_lanes_wide)};
+  long long c = 0;
+  while (n - c > SR_LANES) {
+    int used = n - c < SR_WIDE_LANES ? (int)(n - c) : SR_WIDE_LANES;
+    if (ln_group(wide, x0, u, c, used, dt, states) && ln_narrow(x0, u, c, used, dt, states)) return 1;
+    c += used;
+  }
+  return ln_narrow(x0, u, c, n - c, dt, states);
+#else
+  return ln_narrow(x0, u, 0, n, dt, states);
+#endif
+}
+
 SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const double* seed, const double* gains,
                                       double* states, double* torques) {
-  double lanes_u[SR_NJ][SR_LANES], dts[SR_LANES], out[SR_LANES * SR_SUBSTEPS * LN_D];
+  double lanes_u[SR_NJ * SR_LANES], dts[SR_LANES], out[SR_LANES * SR_SUBSTEPS * LN_D];
   const double* starts[SR_LANES];
   long long c;
   int k, l;
@@ -169,9 +223,9 @@ SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const doubl
       long long e = c + (l < used ? l : used - 1);
       starts[l] = x0 + e * LN_D;
       dts[l] = gains[e * 6 + 3] * gains[e * 6 + 2];   /* direction x dt, as extend_pvm multiplies them */
-      for (k = 0; k < SR_NJ; ++k) lanes_u[k][l] = torques[e * SR_NJ + k];
+      for (k = 0; k < SR_NJ; ++k) lanes_u[k * SR_LANES + l] = torques[e * SR_NJ + k];
     }
-    if (ln_propagate(starts, lanes_u, dts, out)) {
+    if (ln_propagate(LN_NARROW, starts, lanes_u, dts, out)) {
       for (l = 0; l < used; ++l) {
         long long e = c + l;
         if (ln_extend_one(x0 + e * LN_D, seed + e * (SR_NJ + 1), gains + e * 6,

@@ -39,6 +39,8 @@
 #define SR_D (2 * SR_C)             /* node (Θ, θ, dΘ, dθ) */
 #define SR_S SR_SUBSTEPS            /* states per edge */
 #define SR_MAXSUB 32                /* most interpolations between consecutive edge states */
+#define SR_CHUNK 64                 /* torque-permutation propagations per lanes.c call (a multiple of
+                                       its lane groups, which then fall where they would in one call) */
 
 /* Work arrays large enough for every model function the search calls. */
 #define SR_W SR_MAX(SR_MAX(SR_SZ(extend_pvm, W), SR_SZ(propagate, W)), SR_SZ(tip_pose, W))
@@ -467,11 +469,12 @@ static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const d
   } else if (P->extension == 2) {
     if (SR_FN(extend_pvm_lanes)(1, near, seed, t->gains, states, torque)) return 1;
   } else {
-    /* The combinations SR_LANES at a time (lanes.c); the first closest is kept. */
-    double best = INFINITY, group[SR_LANES * SR_S * SR_D];
+    /* The combinations SR_CHUNK at a time through lanes.c (which takes them in lane groups); the
+       first closest is kept. */
+    double best = INFINITY, group[SR_CHUNK * SR_S * SR_D];
     long long c, k, l;
-    for (c = 0; c < P->n_combos; c += SR_LANES) {
-      long long used = P->n_combos - c < SR_LANES ? P->n_combos - c : SR_LANES;
+    for (c = 0; c < P->n_combos; c += SR_CHUNK) {
+      long long used = P->n_combos - c < SR_CHUNK ? P->n_combos - c : SR_CHUNK;
       if (SR_FN(propagate_lanes)(near, P->combos + c * SR_NJ, used, t->dt, group)) return 1;
       for (l = 0; l < used; ++l) {
         const double* last = group + (l * SR_S + SR_S - 1) * SR_D;

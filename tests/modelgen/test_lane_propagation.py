@@ -1,13 +1,18 @@
 """The lane propagation (modelgen/kernels/lanes.c) against the generated propagate: bit for bit with
-libm's sines, to rounding with lane_math.h's; the same doubles from a scalar build; libm's answer
-for a state whose angles are beyond lane_math.h's range; any number of torques."""
+libm's sines, to rounding with lane_math.h's; the same doubles from a scalar build, and with or
+without the wide lane unit of AVX-512 CPUs; libm's answer for a state whose angles are beyond
+lane_math.h's range; any number of torques."""
 from __future__ import annotations
+
+import json
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
 from lane_build import build, vectorised_loops
 
-from modelgen.compile import KERNELS
+from modelgen.compile import KERNELS, wide_lane_flags
 from planner.search.extend import LanePropagator
 
 ROBOTS = ("cbk_pan_planar_3dof", "servicer_planar_5dof")
@@ -30,13 +35,24 @@ def model(request, planar_models):
     return planar_models[request.param]
 
 
-def own_build(tmp, model, **kind):
-    """The lane unit, the generated unit with propagate (the fallback) and lanes.c, compiled here."""
+def own_build(tmp, model, wide=False, **kind):
+    """The lane unit, the generated unit with propagate (the fallback) and lanes.c, compiled here;
+    with ``wide``, the lane unit's wide build too."""
     folder = model.library.parent.parent
     c = model.robot.c_name
     sources = [folder / f"{c}_lanes.c", folder / f"{c}.c", KERNELS / "lanes.c"]
-    return LanePropagator(model, build(tmp, f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}", sources,
-                                       include=[folder], **kind))
+    name = f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}{'_wide' * wide}"
+    return LanePropagator(model, build(tmp, name, sources, include=[folder], **kind,
+                                       wide=(model.robot, sources[0]) if wide else None))
+
+
+def has_wide_unit(model) -> bool:
+    """Whether the model's library was built with the wide lane unit (its build stamp)."""
+    return bool(json.loads((model.library.parent / "stamp.json").read_text()).get("wide_lanes"))
+
+
+needs_wide = pytest.mark.skipif(not wide_lane_flags(type("R", (), {"c_name": "x"})()),
+                                reason="no wide lane unit here: the CPU has no AVX-512 (or the build is portable)")
 
 
 def test_the_models_lane_propagation_agrees_with_propagate_to_rounding(model):
@@ -96,3 +112,46 @@ def test_a_model_without_the_lane_unit_propagates_torque_by_torque(no_lane_model
     lanes = LanePropagator(no_lane_model)
     for x0, u, dt in cases(no_lane_model, 6, count=10, torques=3):
         assert np.array_equal(lanes(x0, u, dt), generated(no_lane_model, x0, u, dt))
+
+
+@needs_wide
+def test_the_wide_groups_give_the_narrow_groups_doubles(model, tmp_path):
+    """With the wide unit (the model's own library on this CPU) every propagation is what it is
+    without it, for any number of torques and where an angle is beyond lane_math.h's range."""
+    assert has_wide_unit(model)
+    wide, narrow = LanePropagator(model), own_build(tmp_path, model)
+    for x0, u, dt in cases(model, 7, count=10, torques=27):
+        for count in (27, 5, 8, 9, 12, 13):
+            assert np.array_equal(wide(x0, u[:count], dt), narrow(x0, u[:count], dt))
+    x0, u, dt = next(cases(model, 8, torques=27))
+    x0[model.n] = 3e5                                # beyond the range: the wide groups are done again
+    assert np.array_equal(wide(x0, u, dt), narrow(x0, u, dt))
+    x0[model.n], x0[-1] = 0.0, 1e6
+    assert np.array_equal(wide(x0, u, dt), narrow(x0, u, dt), equal_nan=True)
+
+
+@needs_wide
+def test_with_libms_sines_the_wide_groups_are_propagate_bit_for_bit(model, tmp_path):
+    lanes = own_build(tmp_path, model, wide=True, libm=True)
+    for x0, u, dt in cases(model, 9, count=20, torques=27):
+        assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
+
+
+@needs_wide
+def test_the_wide_unit_is_vectorised_without_fused_multiply_adds(model, tmp_path):
+    """AVX-512 has fused multiply-adds of its own (-mno-fma does not forbid them): none may appear in
+    the wide unit, whose doubles must be the narrow unit's."""
+    folder = model.library.parent.parent
+    unit = folder / f"{model.robot.c_name}_lanes.c"
+    # Both lane loops and their two reductions of the range flags (which 4 lanes leave scalar),
+    # in 512-bit vectors.
+    report = vectorised_loops(tmp_path, unit, include=[folder], flags=wide_lane_flags(model.robot))
+    assert len(report) == 4 and all("64 byte vectors" in line for line in report)
+    if shutil.which("objdump") is None:
+        pytest.skip("no objdump to read the library's instructions")
+    asm = subprocess.run(["objdump", "-d", "--no-show-raw-insn", str(model.library)], check=True,
+                         capture_output=True, text=True).stdout
+    for fn in ("rhs_lanes_wide", "rate_lanes_wide"):
+        body = asm.split(f"<{model.robot.c_name}_{fn}>:\n", 1)[1].split("\n\n", 1)[0]
+        assert "zmm" in body, fn
+        assert not any(op in body for op in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub")), fn

@@ -63,6 +63,39 @@ def test_a_portable_build_uses_no_native_flag_and_says_so(units, monkeypatch):
     assert not set(NATIVE_FLAGS) & set(stamp["machine_flags"])
 
 
+@pytest.mark.parametrize("avx512, portable, wide", [(True, False, True), (False, False, False), (True, True, False)])
+def test_the_lane_unit_is_compiled_wide_too_on_an_avx512_cpu(units, monkeypatch, avx512, portable, wide):
+    """A second build of the lane unit, WIDE_LANES wide, its functions renamed *_wide, with AVX-512
+    allowed; none on a CPU without AVX-512 or in a portable build.  The stamp records it."""
+    import ctypes
+
+    from modelgen.settings import LANES, WIDE_DROP, WIDE_LANES
+
+    monkeypatch.setattr(mc, "native_has_avx512", lambda: avx512)
+    if portable:
+        monkeypatch.setenv(PORTABLE_ENV, "1")
+    else:
+        monkeypatch.delenv(PORTABLE_ENV, raising=False)
+    (units / "model_config.h").write_text(f"#ifndef SR_MODEL_CONFIG_H\n#define SR_MODEL_CONFIG_H\n"
+                                          f"#define SR_LANES {LANES}\n#endif\n")
+    (units / "x_lanes.c").write_text('#include "model_config.h"\nint x_rhs_lanes(void) { return SR_LANES; }\n')
+    calls, real_run = [], subprocess.run
+    monkeypatch.setattr(subprocess, "run", lambda cmd, **kw: calls.append(cmd) or real_run(cmd, **kw))
+    mc.compile_into(PLANAR, units, units / "build" / "libx.so")
+    lane_builds = [cmd for cmd in calls if "-c" in cmd and cmd[cmd.index("-c") + 1].endswith("x_lanes.c")]
+    lib = ctypes.CDLL(str(units / "build" / "libx.so"))
+    assert lib.x_rhs_lanes() == LANES
+    stamp = json.loads((units / "build" / "stamp.json").read_text())
+    if not wide:
+        assert len(lane_builds) == 1 and not hasattr(lib, "x_rhs_lanes_wide") and stamp["wide_lanes"] is None
+        return
+    assert len(lane_builds) == 2 and lib.x_rhs_lanes_wide() == WIDE_LANES
+    wide_cmd = next(cmd for cmd in lane_builds if "lane_wide.h" in cmd)
+    assert not set(WIDE_DROP) & set(wide_cmd) and "-ffp-contract=off" in wide_cmd
+    assert stamp["wide_lanes"] == mc.wide_lane_flags(PLANAR)
+    assert mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": None})      # a record, not a condition
+
+
 def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):
     monkeypatch.delenv(PORTABLE_ENV, raising=False)
     now = mc.build_stamp(PLANAR, units)
