@@ -22,15 +22,17 @@ modules build the same one."""
 def build(tmp: Path, name: str, sources, *, vector: bool = True, libm: bool = False, include=(),
           extra=(), wide=None) -> ctypes.CDLL:
     """Compile ``sources`` into ``tmp/<name>.so``: vectorised for this CPU or scalar, with
-    lane_math.h's sines or (``libm``) libm's; with ``wide`` = (robot, lane unit) that unit also
-    compiled WIDE_LANES wide, as modelgen.compile does on an AVX-512 CPU.  The same command on
-    sources of the same contents, already run in this session, gives its library again."""
+    lane_math.h's sines or (``libm``) libm's; with ``wide`` = (robot, lane unit, extra flags) that
+    unit also compiled WIDE_LANES wide, as modelgen.compile does on an AVX-512 CPU (here on any
+    CPU), with the extra flags.  The same command on sources of the same contents, already run in
+    this session, gives its library again."""
     flags = [*(VECTOR if vector else SCALAR), *(machine_flags() if vector else []), *extra]
     if libm:
         flags.append("-DSR_LANE_LIBM")
     wide_flags = []
     if wide is not None:
-        wide_flags = [*CFLAGS, "-O2", *wide_lane_flags(wide[0]), *(["-DSR_LANE_LIBM"] if libm else [])]
+        wide_flags = [*CFLAGS, "-O2", *wide_lane_flags(wide[0], cpu_check=False), *(["-DSR_LANE_LIBM"] if libm else []),
+                      *wide[2]]
         flags.append(f"-DSR_WIDE_LANES={WIDE_LANES}")
     incs = [arg for folder in (*include, KERNELS) for arg in ("-I", str(folder))]
     key = (*flags, *incs, *wide_flags,

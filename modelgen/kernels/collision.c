@@ -15,20 +15,26 @@
 #define NP (NJ + 2)       /* rows of joint_positions */
 #define TOUCH 1e-12
 
-/* Does segment a->b meet the rectangle (centre c, axes cos/sin, half extents hx, hy)? */
-static int seg_box(const double* a, const double* b, const double* c, double co, double si,
-                   double hx, double hy) {
+/* Does segment a->b meet the rectangle (centre c, axes cos/sin, half extents hx, hy), features
+   within `tol` counting as meeting? */
+static int seg_box_within(const double* a, const double* b, const double* c, double co, double si,
+                          double hx, double hy, double tol) {
   double ax = co * (a[0] - c[0]) + si * (a[1] - c[1]), ay = -si * (a[0] - c[0]) + co * (a[1] - c[1]);
   double bx = co * (b[0] - c[0]) + si * (b[1] - c[1]), by = -si * (b[0] - c[0]) + co * (b[1] - c[1]);
   double dx = bx - ax, dy = by - ay;
-  if (fmax(ax, bx) < -hx - TOUCH || fmin(ax, bx) > hx + TOUCH) return 0;
-  if (fmax(ay, by) < -hy - TOUCH || fmin(ay, by) > hy + TOUCH) return 0;
-  return fabs(dx * ay - dy * ax) <= hx * fabs(dy) + hy * fabs(dx) + TOUCH * hypot(dx, dy);
+  if (fmax(ax, bx) < -hx - tol || fmin(ax, bx) > hx + tol) return 0;
+  if (fmax(ay, by) < -hy - tol || fmin(ay, by) > hy + tol) return 0;
+  return fabs(dx * ay - dy * ax) <= hx * fabs(dy) + hy * fabs(dx) + tol * hypot(dx, dy);
 }
 
-/* Do two rectangles overlap?  Separating axes: both rectangles' axes. */
-static int box_box(const double* c1, double co1, double si1, double hx1, double hy1,
-                   const double* c2, double co2, double si2, double hx2, double hy2) {
+static int seg_box(const double* a, const double* b, const double* c, double co, double si,
+                   double hx, double hy) {
+  return seg_box_within(a, b, c, co, si, hx, hy, TOUCH);
+}
+
+/* Do two rectangles overlap (within `tol`)?  Separating axes: both rectangles' axes. */
+static int box_box_within(const double* c1, double co1, double si1, double hx1, double hy1,
+                          const double* c2, double co2, double si2, double hx2, double hy2, double tol) {
   double dx = c2[0] - c1[0], dy = c2[1] - c1[1];
   double ax[4][2] = {{co1, si1}, {-si1, co1}, {co2, si2}, {-si2, co2}};
   int k;
@@ -36,9 +42,14 @@ static int box_box(const double* c1, double co1, double si1, double hx1, double 
     double ux = ax[k][0], uy = ax[k][1];
     double r1 = hx1 * fabs(ux * co1 + uy * si1) + hy1 * fabs(-ux * si1 + uy * co1);
     double r2 = hx2 * fabs(ux * co2 + uy * si2) + hy2 * fabs(-ux * si2 + uy * co2);
-    if (fabs(ux * dx + uy * dy) > r1 + r2 + TOUCH) return 0;
+    if (fabs(ux * dx + uy * dy) > r1 + r2 + tol) return 0;
   }
   return 1;
+}
+
+static int box_box(const double* c1, double co1, double si1, double hx1, double hy1,
+                   const double* c2, double co2, double si2, double hx2, double hy2) {
+  return box_box_within(c1, co1, si1, hx1, hy1, c2, co2, si2, hx2, hy2, TOUCH);
 }
 
 static double orient(const double* p, const double* q, const double* r) {
@@ -190,8 +201,10 @@ SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* co
 /* The report's clearance: for each of n configurations given by their points (points[k], NP rows
    (x, y) of joint_positions) and satellite angle, out[k] = the least Euclidean distance of the
    links and the satellite box to the obstacles (n_obst rows as above; the report passes the real,
-   uninflated ones), 0 where a body meets one (touching included), +inf without obstacles.  The
-   same figures as planner/validity/reference.py's clearance, which it is tested against. */
+   uninflated ones), 0 where a body meets one, +inf without obstacles, NaN for a configuration
+   with a NaN.  The figures of planner/validity/reference.py's clearance, which it is tested
+   against: meeting is tested without the checks' touching band (a body 1e-13 m away is that far,
+   not touching). */
 SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, const double* points,
                                        const double* obstacles, casadi_int n_obst, const double* sat_half,
                                        double* out) {
@@ -199,13 +212,16 @@ SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, co
   for (k = 0; k < n; ++k) {
     const double* p = points + k * 2 * NP;
     double co = cos(sat_angle[k]), si = sin(sat_angle[k]), d = INFINITY;
+    int nan = isnan(sat_angle[k]);
+    for (i = 0; i < 2 * NP; ++i) nan |= isnan(p[i]);
+    if (nan) { out[k] = NAN; continue; }
     for (m = 0; m < n_obst && d > 0.0; ++m) {
       const double* o = obstacles + 6 * m;
       for (i = 1; i <= NJ && d > 0.0; ++i)
-        d = seg_box(p + 2 * i, p + 2 * (i + 1), o, o[2], o[3], o[4], o[5])
+        d = seg_box_within(p + 2 * i, p + 2 * (i + 1), o, o[2], o[3], o[4], o[5], 0.0)
                 ? 0.0 : fmin(d, dist_seg_box(p + 2 * i, p + 2 * (i + 1), o, o[2], o[3], o[4], o[5]));
       if (d > 0.0)
-        d = box_box(p, co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5])
+        d = box_box_within(p, co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5], 0.0)
                 ? 0.0 : fmin(d, dist_box_box(p, co, si, sat_half[0], sat_half[1], o, o[2], o[3], o[4], o[5]));
     }
     out[k] = d;

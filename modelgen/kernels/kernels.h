@@ -23,6 +23,12 @@ SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* co
                                              const double* obstacles, casadi_int n_obst, const double* sat_half,
                                              double* out);
 
+/* collision.c: the report's clearance of n configurations given by their points (NJ + 2 rows (x, y)
+   each) and satellite angles to the obstacles given (0 where a body meets one). */
+SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, const double* points,
+                                       const double* obstacles, casadi_int n_obst, const double* sat_half,
+                                       double* out);
+
 /* separation.c: per row, the max-margin separating line (unit normal, offset b) of m moving points
    and c fixed corners and the hulls' gap (the refinement's initial lines and screening). */
 SR_EXPORT int SR_FN(separations)(long long rows, long long m, long long c, const double* moving,
@@ -34,10 +40,14 @@ SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double*
                            long long steps, long long iterations, double dt, double* u, double* states,
                            double* residual);
 
-/* lanes.c: n propagations of x0 (2 + 2 NJ) under torques u (n x NJ) for dt, SR_LANES at a time;
+/* lanes.c: n propagations of x0 (2 + 2 NJ) under torques u (n x NJ) for dt, SR_LANES at a time
+   (SR_WIDE_LANES where the model has the wide lane unit and more than SR_LANES are left);
    states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major (the generated propagate's rows). */
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states);
+/* lanes.c: 1 if propagate_lanes runs groups of SR_WIDE_LANES (the wide lane unit, checked against
+   the narrow one at the first call), else 0. */
+SR_EXPORT int SR_FN(lanes_wide_active)(void);
 /* lanes.c: n PVM extensions, e from node x0[e] (2 + 2 NJ) toward seed[e] (1 + NJ) with gains[e] (the
    6 of extend_pvm), SR_LANES at a time; states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major,
    torques n x NJ. */

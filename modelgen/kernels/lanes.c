@@ -187,6 +187,52 @@ static int ln_narrow(const double* x0, const double* u, long long c0, long long 
   return 0;
 }
 
+#ifdef SR_WIDE_LANES
+static const ln_unit LN_WIDE = {SR_WIDE_LANES, SR_FN(rhs_lanes_wide), SR_FN(rate_lanes_wide)};
+
+/* Whether the wide unit computes the narrow unit's doubles here: a few pseudo-random states
+   (angles within 1 rad, rates within 0.1 rad/s) under small torques for 0.1 s, propagated both
+   ways.  They must agree (the same ISO C operations, no contraction); should a compiler fuse a
+   multiply-add in the wide unit after all (AVX-512 has fused instructions that -mno-fma does not
+   forbid), the wide groups are not used. */
+static int ln_wide_agrees(void) {
+  double x0[LN_D], u[SR_WIDE_LANES * SR_NJ], wide[SR_WIDE_LANES * SR_SUBSTEPS * LN_D];
+  double narrow[SR_WIDE_LANES * SR_SUBSTEPS * LN_D];
+  unsigned long long r = 0x9e3779b97f4a7c15ULL;
+  int trial, k;
+  for (trial = 0; trial < 4; ++trial) {
+    for (k = 0; k < LN_D + SR_WIDE_LANES * SR_NJ; ++k) {
+      double v;
+      r = r * 6364136223846793005ULL + 1442695040888963407ULL;
+      v = (double)(r >> 11) * 0x1.0p-52 - 1.0;              /* in [-1, 1) */
+      if (k < LN_D) x0[k] = k <= SR_NJ ? v : 0.1 * v; else u[k - LN_D] = 0.1 * v;
+    }
+    /* An angle beyond lane_math.h's range (these states reach none) would leave it undecided:
+       then the wide groups are not used either. */
+    if (ln_group(LN_WIDE, x0, u, 0, SR_WIDE_LANES, 0.1, wide)) return 0;
+    if (ln_narrow(x0, u, 0, SR_WIDE_LANES, 0.1, narrow) || memcmp(wide, narrow, sizeof wide) != 0) return 0;
+  }
+  return 1;
+}
+
+static int ln_wide_state;           /* 0: not checked yet; 1: the wide groups are used; -1: not */
+
+static int ln_wide_on(void) {
+  if (ln_wide_state == 0) ln_wide_state = ln_wide_agrees() ? 1 : -1;
+  return ln_wide_state > 0;
+}
+#endif
+
+/* 1 if propagate_lanes runs wide groups (the model has the wide unit and it agreed with the narrow
+   one in ln_wide_agrees), else 0. */
+SR_EXPORT int SR_FN(lanes_wide_active)(void) {
+#ifdef SR_WIDE_LANES
+  return ln_wide_on();
+#else
+  return 0;
+#endif
+}
+
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states) {
 #ifdef SR_WIDE_LANES
@@ -194,11 +240,10 @@ SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long lon
      about 1.2 narrow ones: 27 torques take 3 wide groups and a narrow one instead of 7 narrow).
      They start at multiples of SR_LANES, and a wide group that meets an angle beyond the range is
      done again by ln_narrow: every propagation gets the doubles it gets without the wide unit. */
-  static const ln_unit wide = {SR_WIDE_LANES, SR_FN(rhs_lanes_wide), SR_FN(rate_lanes_wide)};
   long long c = 0;
-  while (n - c > SR_LANES) {
+  while (ln_wide_on() && n - c > SR_LANES) {
     int used = n - c < SR_WIDE_LANES ? (int)(n - c) : SR_WIDE_LANES;
-    if (ln_group(wide, x0, u, c, used, dt, states) && ln_narrow(x0, u, c, used, dt, states)) return 1;
+    if (ln_group(LN_WIDE, x0, u, c, used, dt, states) && ln_narrow(x0, u, c, used, dt, states)) return 1;
     c += used;
   }
   return ln_narrow(x0, u, c, n - c, dt, states);
@@ -237,6 +282,8 @@ SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const doubl
   return 0;
 }
 #else
+SR_EXPORT int SR_FN(lanes_wide_active)(void) { return 0; }
+
 /* A model without the lane unit (more than LANE_MAX_JOINTS joints): one at a time. */
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states) {

@@ -121,9 +121,9 @@ typedef struct {
 } sr_search_state;
 
 /* ---- k-d tree: bucketed, grown by insertion, rebuilt balanced whenever it has quadrupled ----
-   A new node descends to its leaf, widening the bounding boxes on the way; a leaf that overflows
-   is split at the median of its widest side.  Every node keeps the bounding box of its rows, the
-   pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at least half of that), so
+   A new node descends to its leaf, widening the boxes on the way; a leaf that overflows is split
+   at the median of its rows' widest spread.  Every node keeps a box around its rows (floats
+   rounded outward), the pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at least half of that), so
    a leaf splits into two of at least SR_LEAF / 2: leaves never hold fewer than SR_BUILD_LEAF / 2
    rows, except a lone root, which bounds the blocks needed. */
 #define SR_LEAF 32
@@ -162,13 +162,17 @@ static void sr_box_reset(struct sr_kd_node* n) {
   for (k = 0; k < SR_D; ++k) { n->box_lo[k] = INFINITY; n->box_hi[k] = -INFINITY; }
 }
 
-/* The largest float not above x, and the smallest not below it (x not NaN). */
+/* A float not above x, and one not below it (x not NaN): the nearest ones, except that a bound
+   on the far side of zero is never subnormal (-FLT_MIN below, FLT_MIN above instead), since a
+   CPU in denormals-are-zero mode (set by any library linked with -ffast-math) reads a subnormal
+   as zero, which would leave x outside its box. */
 static float sr_float_down(double x) {
   float f;
   if (x >= FLT_MAX) return FLT_MAX;
   if (x < -FLT_MAX) return -INFINITY;
   f = (float)x;
-  return (double)f > x ? nextafterf(f, -INFINITY) : f;
+  if ((double)f > x) f = nextafterf(f, -INFINITY);
+  return f < 0.0f && f > -FLT_MIN ? -FLT_MIN : f;
 }
 
 static float sr_float_up(double x) {
@@ -176,7 +180,8 @@ static float sr_float_up(double x) {
   if (x <= -FLT_MAX) return -FLT_MAX;
   if (x > FLT_MAX) return INFINITY;
   f = (float)x;
-  return (double)f < x ? nextafterf(f, INFINITY) : f;
+  if ((double)f < x) f = nextafterf(f, INFINITY);
+  return f > 0.0f && f < FLT_MIN ? FLT_MIN : f;
 }
 
 /* Widen the box to contain x: its float bounds are rounded outward. */
@@ -309,8 +314,9 @@ static void sr_consider(long long node, double d2, long long* best, double* best
    Every one is summed in the same order: two lanes (the even and the odd coordinates), each in
    sequence, then the two lanes.  A box's distance then never exceeds that of a row inside it,
    rounding included (every rounded difference, square and sum is monotone, and the float bounds
-   lie outside the rows), so pruning by it is exact.  With SSE2 the lanes are those of a register, and a box needs no branches (they
-   would be mispredicted half the time); without, the same sums in plain C. */
+   lie outside the rows), so pruning by it is exact.  With SSE2 the lanes are those of a register,
+   and a box needs no branches (they would be mispredicted half the time); without, the same sums
+   in plain C. */
 #define SR_CP (SR_C & ~1)           /* the configuration's coordinates, rounded down to a pair */
 
 #if defined(__SSE2__)
@@ -329,8 +335,8 @@ static __m128d sr_load_floats(const float* f) {
 /* acc + (x's distance to [lo, hi])^2 over coordinates k, k + 1 */
 static sr_lanes sr_add_gap2(sr_lanes acc, const float* lo, const float* hi, const double* x, int k) {
   __m128d xv = _mm_loadu_pd(x + k);
-  __m128d e = _mm_max_pd(_mm_max_pd(_mm_sub_pd(sr_load_floats(lo + k), xv), _mm_sub_pd(xv, sr_load_floats(hi + k))),
-                         _mm_setzero_pd());
+  __m128d below = _mm_sub_pd(sr_load_floats(lo + k), xv), above = _mm_sub_pd(xv, sr_load_floats(hi + k));
+  __m128d e = _mm_max_pd(_mm_max_pd(below, above), _mm_setzero_pd());
   return _mm_add_pd(acc, _mm_mul_pd(e, e));
 }
 #else

@@ -112,7 +112,10 @@ def _pvm_lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, 
 
 def _lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, float]:
     """The torque permutation's propagations from one node: the generated propagate batched (one
-    at a time, libm's sines) against the lane kernel (SR_LANES at a time); µs per propagation."""
+    at a time, libm's sines) against the lane kernel (SR_LANES at a time, or WIDE_LANES where the
+    model's wide lane unit is in use); µs per propagation."""
+    from modelgen.settings import LANES, WIDE_LANES
+
     from ..search.extend import LanePropagator
 
     lanes = LanePropagator(model)
@@ -121,6 +124,8 @@ def _lane_figures(model, rng, batch: int, repeat: int, out) -> tuple[float, floa
     nodes = np.repeat(node[None, :], batch, axis=0)
     scalar = _best_time(lambda: model.fn["propagate"].batch(nodes, torques, 0.3), repeat, 20) / batch * 1e6
     vector = _best_time(lambda: lanes(node, torques, 0.3), repeat, 20) / batch * 1e6
+    wide = model.lib[f"{model.robot.c_name}_lanes_wide_active"]() == 1
+    groups = f"groups of {WIDE_LANES} and {LANES}" if wide else f"groups of {LANES}"
     out(f"torque permutation, {3 ** model.n} propagations per extension: propagate batched {scalar:.3f} us, "
-        f"in SIMD lanes {vector:.3f} us per propagation ({scalar / vector:.1f}x)")
+        f"in SIMD lanes ({groups}) {vector:.3f} us per propagation ({scalar / vector:.1f}x)")
     return scalar, vector

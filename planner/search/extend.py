@@ -58,7 +58,8 @@ class PVMLaneExtender(PVMExtender):
 
 
 class LanePropagator:
-    """Propagations of one node under many torques, SR_LANES at a time in SIMD lanes: the model's
+    """Propagations of one node under many torques in groups of SIMD lanes (4, or 8 where the model has
+    the wide lane unit of AVX-512 CPUs): the model's
     ``<robot>_propagate_lanes`` (``modelgen/kernels/lanes.c``), which the compiled search's torque
     permutation calls too.  Its sines are lane_math.h's, so its states differ from
     ``model.fn["propagate"]``'s by rounding (docs/design.md, "Torque permutation in SIMD lanes")."""

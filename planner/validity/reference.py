@@ -1,6 +1,7 @@
 """The reference validity checker (paper Sec. 3.6): links as segments, obstacles and the satellite
 as oriented rectangles, joint limits, in NumPy.  The compiled kernel
-(:mod:`planner.validity.compiled`) is tested against it, and it serves the clearance figures.
+(:mod:`planner.validity.compiled`) is tested against it, its clearance figures included (the test
+bed uses them directly).
 
 Everything is vectorised: a batch of N states is one set of NumPy expressions in which
 states, links, obstacles and link pairs are broadcast axes (no Python loops).

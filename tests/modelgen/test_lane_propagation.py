@@ -35,15 +35,47 @@ def model(request, planar_models):
     return planar_models[request.param]
 
 
-def own_build(tmp, model, wide=False, **kind):
+def own_build(tmp, model, wide=False, wide_extra=(), **kind):
     """The lane unit, the generated unit with propagate (the fallback) and lanes.c, compiled here;
-    with ``wide``, the lane unit's wide build too."""
+    with ``wide``, the lane unit's wide build too (with ``wide_extra`` flags)."""
+    return LanePropagator(model, own_library(tmp, model, wide, wide_extra, **kind))
+
+
+def own_library(tmp, model, wide=False, wide_extra=(), **kind):
     folder = model.library.parent.parent
     c = model.robot.c_name
     sources = [folder / f"{c}_lanes.c", folder / f"{c}.c", KERNELS / "lanes.c"]
-    name = f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}{'_wide' * wide}"
-    return LanePropagator(model, build(tmp, name, sources, include=[folder], **kind,
-                                       wide=(model.robot, sources[0]) if wide else None))
+    name = f"{c}_{'_'.join(f'{k}{v}' for k, v in kind.items())}{'_wide' * wide}{len(wide_extra)}"
+    return build(tmp, name, sources, include=[folder], **kind,
+                 wide=(model.robot, sources[0], tuple(wide_extra)) if wide else None)
+
+
+def wide_active(model, lib=None) -> bool:
+    """Whether a build's propagate_lanes runs wide groups (lanes.c's check passed)."""
+    return (lib or model.lib)[f"{model.robot.c_name}_lanes_wide_active"]() == 1
+
+
+def mixed_case(model, narrow):
+    """A node and 8 torques of which the 5th, and no other, takes an angle beyond lane_math.h's
+    range: in 4-lane groups the first group gets lane_math.h's sines and the second libm's (its
+    fallback), so a wide group that fell back any other way would show."""
+    umax = np.array([link.max_torque for link in model.robot.links])
+    rng = np.random.default_rng(5)
+    for delta in (0.03, 0.1, 0.3):
+        x0 = np.zeros(model.node_size)
+        x0[1:3] = 0.7, -0.4
+        x0[model.n] = 1e5 - delta                   # the last joint just inside the range
+        u = rng.uniform(-1, 1, (200, model.n)) * umax
+        libm = [np.array_equal(narrow(x0, u[i:i + 1], 0.3), generated(model, x0, u[i:i + 1], 0.3)) for i in range(200)]
+        inside = [i for i in range(200) if not libm[i]]           # lane_math.h's sines: inside the range
+        for far in (i for i in range(200) if libm[i]):
+            if len(inside) < 7:
+                break
+            uu = u[[*inside[:4], far, *inside[4:7]]]
+            got, want = narrow(x0, uu, 0.3), generated(model, x0, uu, 0.3)
+            if np.array_equal(got[4:], want[4:]) and not np.array_equal(got[:4], want[:4]):
+                return x0, uu
+    pytest.fail("no node with one torque beyond the range among 200")
 
 
 def has_wide_unit(model) -> bool:
@@ -114,12 +146,12 @@ def test_a_model_without_the_lane_unit_propagates_torque_by_torque(no_lane_model
         assert np.array_equal(lanes(x0, u, dt), generated(no_lane_model, x0, u, dt))
 
 
-@needs_wide
 def test_the_wide_groups_give_the_narrow_groups_doubles(model, tmp_path):
-    """With the wide unit (the model's own library on this CPU) every propagation is what it is
-    without it, for any number of torques and where an angle is beyond lane_math.h's range."""
-    assert has_wide_unit(model)
-    wide, narrow = LanePropagator(model), own_build(tmp_path, model)
+    """With the wide unit (built here on any CPU) every propagation is what it is without it, for any
+    number of torques, where every angle is beyond lane_math.h's range, and where one torque's is."""
+    lib = own_library(tmp_path, model, wide=True)
+    assert wide_active(model, lib)
+    wide, narrow = LanePropagator(model, lib), own_build(tmp_path, model)
     for x0, u, dt in cases(model, 7, count=10, torques=27):
         for count in (27, 5, 8, 9, 12, 13):
             assert np.array_equal(wide(x0, u[:count], dt), narrow(x0, u[:count], dt))
@@ -128,13 +160,33 @@ def test_the_wide_groups_give_the_narrow_groups_doubles(model, tmp_path):
     assert np.array_equal(wide(x0, u, dt), narrow(x0, u, dt))
     x0[model.n], x0[-1] = 0.0, 1e6
     assert np.array_equal(wide(x0, u, dt), narrow(x0, u, dt), equal_nan=True)
+    x0, u = mixed_case(model, narrow)
+    assert np.array_equal(wide(x0, u, 0.3), narrow(x0, u, 0.3))
+
+
+def test_a_wide_unit_that_computes_other_doubles_is_not_used(model, tmp_path):
+    """lanes.c checks the wide unit against the narrow one at its first call: one with libm's sines
+    (other doubles than the narrow unit's lane_math.h) is left unused, and the answers are narrow."""
+    lib = own_library(tmp_path, model, wide=True, wide_extra=("-DSR_LANE_LIBM",))
+    assert not wide_active(model, lib)
+    x0, u, dt = next(cases(model, 10, torques=27))
+    assert np.array_equal(LanePropagator(model, lib)(x0, u, dt), own_build(tmp_path, model)(x0, u, dt))
+
+
+def test_with_libms_sines_the_wide_groups_are_propagate_bit_for_bit(model, tmp_path):
+    lib = own_library(tmp_path, model, wide=True, libm=True)
+    assert wide_active(model, lib)
+    lanes = LanePropagator(model, lib)
+    for x0, u, dt in cases(model, 9, count=20, torques=27):
+        assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
 
 
 @needs_wide
-def test_with_libms_sines_the_wide_groups_are_propagate_bit_for_bit(model, tmp_path):
-    lanes = own_build(tmp_path, model, wide=True, libm=True)
-    for x0, u, dt in cases(model, 9, count=20, torques=27):
-        assert np.array_equal(lanes(x0, u, dt), generated(model, x0, u, dt))
+def test_the_models_wide_unit_is_in_use_and_gives_the_narrow_doubles(model, tmp_path):
+    assert has_wide_unit(model) and wide_active(model)
+    wide, narrow = LanePropagator(model), own_build(tmp_path, model)
+    for x0, u, dt in cases(model, 11, count=10, torques=27):
+        assert np.array_equal(wide(x0, u, dt), narrow(x0, u, dt))
 
 
 @needs_wide

@@ -90,10 +90,12 @@ def test_the_lane_unit_is_compiled_wide_too_on_an_avx512_cpu(units, monkeypatch,
         assert len(lane_builds) == 1 and not hasattr(lib, "x_rhs_lanes_wide") and stamp["wide_lanes"] is None
         return
     assert len(lane_builds) == 2 and lib.x_rhs_lanes_wide() == WIDE_LANES
-    wide_cmd = next(cmd for cmd in lane_builds if "lane_wide.h" in cmd)
+    wide_cmd = next(cmd for cmd in lane_builds if str(mc.KERNELS / "lane_wide.h") in cmd)
     assert not set(WIDE_DROP) & set(wide_cmd) and "-ffp-contract=off" in wide_cmd
-    assert stamp["wide_lanes"] == mc.wide_lane_flags(PLANAR)
-    assert mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": None})      # a record, not a condition
+    assert stamp["wide_lanes"] == mc.wide_lane_flags(PLANAR) and mc.stamp_matches(PLANAR, units, stamp)
+    # Other wide flags (another width, say) compile the library again.
+    assert not mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": [*stamp["wide_lanes"], "-DSR_WIDE_LANES=16"]})
+    assert not mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": None})
 
 
 def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):

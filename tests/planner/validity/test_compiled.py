@@ -336,3 +336,21 @@ def test_clearance_is_the_references(model, setup):
     assert compiled.clearance(cfg[:0, 0], pts[:0]).shape == (0,)
     with pytest.raises(ValueError, match="points must be"):
         compiled.clearance(cfg[:3, 0], pts[:3, :2])
+
+
+def test_clearance_within_the_touching_band_is_the_distance(model, setup):
+    """A link 1e-13 m from an obstacle is that far, not touching: the checks' 1e-12 m touching band
+    is not the clearance's (the reference's meeting test has none).  A NaN point gives NaN."""
+    sc, ref, compiled, com = setup
+    n = model.n
+    c, co, si, half = ref.obstacle_center[0], ref.obstacle_cos[0], ref.obstacle_sin[0], ref.obstacle_half[0]
+    u, v = np.array([co, si]), np.array([-si, co])
+    for gap in (0.0, 1e-13, 5e-13, 2e-12):
+        pts = np.array([c + 1000.0 * v + (500 + 100 * k) * u for k in range(n + 2)])    # far from everything
+        top = c + (half[1] + gap) * v                                                   # above the top edge
+        pts[1], pts[2] = top - 0.5 * half[0] * u, top + 0.5 * half[0] * u              # link 1 along it
+        pts[3:] = pts[2] + 1000.0 * v + np.arange(1, n)[:, None] * u
+        want, got = ref.clearance(0.0, pts), compiled.clearance(0.0, pts)
+        assert (want == 0.0) == (gap == 0.0) and got == pytest.approx(want, rel=1e-3, abs=1e-16), gap
+    pts[2, 0] = np.nan
+    assert np.isnan(ref.clearance(0.0, pts)) and np.isnan(compiled.clearance(0.0, pts))
