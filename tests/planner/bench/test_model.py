@@ -81,11 +81,15 @@ def test_the_printout_has_a_line_per_function_the_kernels_floor_and_the_lane_cos
     assert floor and math.isclose(float(floor[1]), per_extension, abs_tol=0.0005)
     assert math.isclose(float(floor[2]), 2 * per_extension, abs_tol=0.0005)
     lanes = re.fullmatch(r"torque permutation, 27 propagations per extension: propagate batched ([\d.]+) us, "
-                         r"in SIMD lanes ([\d.]+) us per propagation \(([\d.]+)x\)", lines[-2])
+                         r"in SIMD lanes \(groups of (8 and 4|4)\) ([\d.]+) us per propagation \(([\d.]+)x\)",
+                         lines[-2])
     scalar, vector = measured.lanes
     assert lanes and math.isclose(float(lanes[1]), scalar, abs_tol=0.0005)
-    assert math.isclose(float(lanes[2]), vector, abs_tol=0.0005)
-    assert math.isclose(float(lanes[3]), scalar / vector, abs_tol=0.05)
+    model = load_model(ROBOT)
+    wide = model.lib[f"{model.robot.c_name}_lanes_wide_active"]() == 1          # the groups it says it ran
+    assert lanes[2] == ("8 and 4" if wide else "4")
+    assert math.isclose(float(lanes[3]), vector, abs_tol=0.0005)
+    assert math.isclose(float(lanes[4]), scalar / vector, abs_tol=0.05)
     pvm = re.fullmatch(r"PVM extension, batched: extend_pvm ([\d.]+) us, in SIMD lanes ([\d.]+) us per extension "
                        r"\(([\d.]+)x\); floor for one BiRRT iteration with pvm_arithmetic = lanes \(its 2 extensions "
                        r"in one group of 4\): at most ([\d.]+) us", lines[-1])
