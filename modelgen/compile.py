@@ -106,19 +106,25 @@ def native_has_avx512() -> bool:
     return "__AVX512F__" in _native_defines(COMPILER)
 
 
+WIDE_RECIPE = {"lanes": WIDE_LANES, "drop": list(WIDE_DROP), "prefer": "-mprefer-vector-width=512",
+               "contract": "-ffp-contract=off", "include": "lane_wide.h"}
+"""How the wide lane unit is compiled, as the build stamp compares it (its flags, which hold the
+kernels folder's path and what the compiler accepted, are only recorded)."""
+
+
 def wide_lane_flags(robot, cpu_check: bool = True) -> list[str]:
     """The flags of a planar model's lane unit compiled :data:`WIDE_LANES` wide (the torque
     permutation's groups, modelgen/kernels/lanes.c), or [] where a build has no wide unit: a
-    portable build, or a CPU without AVX-512 (``cpu_check=False``: the flags anyway, for the tests
-    of the grouping on any CPU).  The unit's functions are renamed ``*_wide``, its SR_LANES
+    portable build, or a CPU without AVX-512 (``cpu_check=False``: the flags in any build on any
+    CPU, for the tests of the grouping).  The unit's functions are renamed ``*_wide``, its SR_LANES
     replaced by ``lane_wide.h``, and its vectors asked to be 512 bits wide (GCC's tuning for
     Intel's AVX-512 CPUs prefers 256, which would make a wide group cost two narrow ones)."""
-    if not native_requested() or (cpu_check and not native_has_avx512()):
+    if cpu_check and (not native_requested() or not native_has_avx512()):
         return []
-    c = robot.c_name
-    prefer = [f for f in ("-mprefer-vector-width=512",) if _compiler_accepts(COMPILER, (f,))]
-    return [*UNIT_FLAGS["_lanes"], *(f for f in machine_flags() if f not in WIDE_DROP), *prefer,
-            "-ffp-contract=off", f"-DSR_WIDE_LANES={WIDE_LANES}", "-include", str(KERNELS / "lane_wide.h"),
+    c, r = robot.c_name, WIDE_RECIPE
+    prefer = [f for f in (r["prefer"],) if _compiler_accepts(COMPILER, (f,))]
+    return [*UNIT_FLAGS["_lanes"], *(f for f in machine_flags() if f not in r["drop"]), *prefer, r["contract"],
+            f"-DSR_WIDE_LANES={r['lanes']}", "-include", str(KERNELS / r["include"]),
             f"-D{c}_rhs_lanes={c}_rhs_lanes_wide", f"-D{c}_rate_lanes={c}_rate_lanes_wide"]
 
 
@@ -153,7 +159,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
         group = src.stem[len(robot.c_name):]
         units.append((src, levels[group], [*UNIT_FLAGS.get(group, ()), *(hot if group in NATIVE_UNITS else [])]))
     lane_unit = folder / f"{robot.c_name}_lanes.c"
-    wide = _wide_flags(robot, folder)
+    wide = wide_lane_flags(robot) if lane_unit.exists() else []
     if wide:
         units.append((lane_unit, levels["_lanes"], wide))
     kernel_extra = [*(hot if "kernels" in NATIVE_UNITS else []), *([f"-DSR_WIDE_LANES={WIDE_LANES}"] if wide else [])]
@@ -175,14 +181,9 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
     stamp = lib.parent / "stamp.json"
     fd, tmp_stamp = tempfile.mkstemp(prefix=".stamp.", suffix=".tmp", dir=lib.parent)
     with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": hot}) + "\n")
+        fh.write(json.dumps(build_stamp(robot, folder) | {"machine_flags": hot, "wide_lanes": wide or None}) + "\n")
     os.replace(tmp_stamp, stamp)
     return lib
-
-
-def _wide_flags(robot, folder: Path) -> list[str]:
-    """The wide lane unit's flags for a model in ``folder`` ([]: none, as without a lane unit)."""
-    return wide_lane_flags(robot) if (folder / f"{robot.c_name}_lanes.c").exists() else []
 
 
 def build_stamp(robot, folder: Path) -> dict:
@@ -191,11 +192,12 @@ def build_stamp(robot, folder: Path) -> dict:
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
             "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),
-            "wide_lanes": _wide_flags(robot, folder) or None, "cpu": cpu_fingerprint() if native else None}
+            "wide_recipe": WIDE_RECIPE, "cpu": cpu_fingerprint() if native else None}
 
 
 def stamp_matches(robot, folder: Path, recorded: dict) -> bool:
     """Whether a library's recorded stamp is the one a build now would write (``machine_flags``,
-    what the compiler accepted, is a record, not a condition)."""
-    recorded = {k: v for k, v in recorded.items() if k != "machine_flags"}
+    what the compiler accepted, and ``wide_lanes``, the wide unit's flags, are records, not
+    conditions: they follow from the compiler, the CPU and ``wide_recipe``, which are compared)."""
+    recorded = {k: v for k, v in recorded.items() if k not in ("machine_flags", "wide_lanes")}
     return recorded == build_stamp(robot, folder)

@@ -201,8 +201,8 @@ SR_EXPORT int SR_FN(configuration_clearance)(const double* cfg, const double* co
 /* The report's clearance: for each of n configurations given by their points (points[k], NP rows
    (x, y) of joint_positions) and satellite angle, out[k] = the least Euclidean distance of the
    links and the satellite box to the obstacles (n_obst rows as above; the report passes the real,
-   uninflated ones), 0 where a body meets one, +inf without obstacles, NaN for a configuration
-   with a NaN.  The figures of planner/validity/reference.py's clearance, which it is tested
+   uninflated ones), 0 where a body meets one, +inf without obstacles, otherwise NaN for a
+   configuration with a NaN.  The figures of planner/validity/reference.py's clearance, which it is tested
    against: meeting is tested without the checks' touching band (a body 1e-13 m away is that far,
    not touching). */
 SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, const double* points,
@@ -214,7 +214,7 @@ SR_EXPORT void SR_FN(points_clearance)(casadi_int n, const double* sat_angle, co
     double co = cos(sat_angle[k]), si = sin(sat_angle[k]), d = INFINITY;
     int nan = isnan(sat_angle[k]);
     for (i = 0; i < 2 * NP; ++i) nan |= isnan(p[i]);
-    if (nan) { out[k] = NAN; continue; }
+    if (nan && n_obst > 0) { out[k] = NAN; continue; }    /* without obstacles +inf, as the reference */
     for (m = 0; m < n_obst && d > 0.0; ++m) {
       const double* o = obstacles + 6 * m;
       for (i = 1; i <= NJ && d > 0.0; ++i)

@@ -41,7 +41,8 @@ SR_EXPORT int SR_FN(shoot)(const double* x0, const double* target, const double*
                            double* residual);
 
 /* lanes.c: n propagations of x0 (2 + 2 NJ) under torques u (n x NJ) for dt, SR_LANES at a time
-   (SR_WIDE_LANES where the model has the wide lane unit and more than SR_LANES are left);
+   (SR_WIDE_LANES where the model has the wide lane unit, it passed lanes.c's check and more than
+   SR_LANES are left);
    states receives n x SR_SUBSTEPS x (2 + 2 NJ), row-major (the generated propagate's rows). */
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states);

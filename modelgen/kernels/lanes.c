@@ -14,8 +14,9 @@
    than modelgen.settings.LANE_MAX_JOINTS) calls the generated functions one at a time.
    On a CPU with AVX-512 the lane unit is compiled a second time, SR_WIDE_LANES wide
    (<robot>_rhs_lanes_wide, <robot>_rate_lanes_wide; modelgen/compile.py), and propagate_lanes
-   runs its groups in it where more than SR_LANES propagations are left; every propagation still
-   gets the doubles of the SR_LANES groups (see propagate_lanes). */
+   runs its groups in it where more than SR_LANES propagations are left, once the wide unit has
+   been found to compute the narrow one's doubles (ln_wide_agrees); every propagation still gets
+   the doubles of the SR_LANES groups (see propagate_lanes). */
 #include <string.h>
 
 #include "model_config.h"
@@ -215,11 +216,23 @@ static int ln_wide_agrees(void) {
   return 1;
 }
 
-static int ln_wide_state;           /* 0: not checked yet; 1: the wide groups are used; -1: not */
+/* 0: not checked yet; 1: the wide groups are used; -1: not.  Threads calling at once (ctypes
+   releases the GIL) may both run the check, which gives them the same answer; the accesses are
+   atomic so that is not a data race. */
+static int ln_wide_state;
 
 static int ln_wide_on(void) {
-  if (ln_wide_state == 0) ln_wide_state = ln_wide_agrees() ? 1 : -1;
-  return ln_wide_state > 0;
+#if defined(__GNUC__)
+  int state = __atomic_load_n(&ln_wide_state, __ATOMIC_RELAXED);
+  if (state == 0) {
+    state = ln_wide_agrees() ? 1 : -1;
+    __atomic_store_n(&ln_wide_state, state, __ATOMIC_RELAXED);
+  }
+#else
+  int state = ln_wide_state;
+  if (state == 0) ln_wide_state = state = ln_wide_agrees() ? 1 : -1;
+#endif
+  return state > 0;
 }
 #endif
 

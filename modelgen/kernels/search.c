@@ -123,9 +123,9 @@ typedef struct {
 /* ---- k-d tree: bucketed, grown by insertion, rebuilt balanced whenever it has quadrupled ----
    A new node descends to its leaf, widening the boxes on the way; a leaf that overflows is split
    at the median of its rows' widest spread.  Every node keeps a box around its rows (floats
-   rounded outward), the pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at least half of that), so
-   a leaf splits into two of at least SR_LEAF / 2: leaves never hold fewer than SR_BUILD_LEAF / 2
-   rows, except a lone root, which bounds the blocks needed. */
+   rounded outward), the pruning test.  A rebuild leaves at most SR_BUILD_LEAF rows per leaf (at
+   least half of that), so a leaf splits into two of at least SR_LEAF / 2: leaves never hold fewer
+   than SR_BUILD_LEAF / 2 rows, except a lone root, which bounds the blocks needed. */
 #define SR_LEAF 32
 #define SR_BUILD_LEAF 16
 #define SR_FIRST_REBUILD 64
@@ -165,23 +165,24 @@ static void sr_box_reset(struct sr_kd_node* n) {
 /* A float not above x, and one not below it (x not NaN): the nearest ones, except that a bound
    on the far side of zero is never subnormal (-FLT_MIN below, FLT_MIN above instead), since a
    CPU in denormals-are-zero mode (set by any library linked with -ffast-math) reads a subnormal
-   as zero, which would leave x outside its box. */
+   as zero, which would leave x outside its box.  Decided on x, a double (normal there): the mode
+   would read a subnormal float as zero in the test itself. */
 static float sr_float_down(double x) {
   float f;
   if (x >= FLT_MAX) return FLT_MAX;
   if (x < -FLT_MAX) return -INFINITY;
+  if (x < 0.0 && x > -(double)FLT_MIN) return -FLT_MIN;
   f = (float)x;
-  if ((double)f > x) f = nextafterf(f, -INFINITY);
-  return f < 0.0f && f > -FLT_MIN ? -FLT_MIN : f;
+  return (double)f > x ? nextafterf(f, -INFINITY) : f;
 }
 
 static float sr_float_up(double x) {
   float f;
   if (x <= -FLT_MAX) return -FLT_MAX;
   if (x > FLT_MAX) return INFINITY;
+  if (x > 0.0 && x < (double)FLT_MIN) return FLT_MIN;
   f = (float)x;
-  if ((double)f < x) f = nextafterf(f, INFINITY);
-  return f > 0.0f && f < FLT_MIN ? FLT_MIN : f;
+  return (double)f < x ? nextafterf(f, INFINITY) : f;
 }
 
 /* Widen the box to contain x: its float bounds are rounded outward. */

@@ -58,11 +58,12 @@ class PVMLaneExtender(PVMExtender):
 
 
 class LanePropagator:
-    """Propagations of one node under many torques in groups of SIMD lanes (4, or 8 where the model has
-    the wide lane unit of AVX-512 CPUs): the model's
+    """Propagations of one node under many torques in groups of SIMD lanes: the model's
     ``<robot>_propagate_lanes`` (``modelgen/kernels/lanes.c``), which the compiled search's torque
-    permutation calls too.  Its sines are lane_math.h's, so its states differ from
-    ``model.fn["propagate"]``'s by rounding (docs/design.md, "Torque permutation in SIMD lanes")."""
+    permutation calls too; groups of 4, and of 8 where the model has the wide lane unit of AVX-512
+    CPUs and it passed lanes.c's check (the same doubles either way).  Its sines are lane_math.h's,
+    so its states differ from ``model.fn["propagate"]``'s by rounding (docs/design.md, "Torque
+    permutation in SIMD lanes")."""
 
     def __init__(self, model: Model, lib=None):
         """``lib``: another build of the model's library (a ctypes.CDLL) to call instead of its own."""

@@ -93,9 +93,10 @@ def test_the_lane_unit_is_compiled_wide_too_on_an_avx512_cpu(units, monkeypatch,
     wide_cmd = next(cmd for cmd in lane_builds if str(mc.KERNELS / "lane_wide.h") in cmd)
     assert not set(WIDE_DROP) & set(wide_cmd) and "-ffp-contract=off" in wide_cmd
     assert stamp["wide_lanes"] == mc.wide_lane_flags(PLANAR) and mc.stamp_matches(PLANAR, units, stamp)
-    # Other wide flags (another width, say) compile the library again.
-    assert not mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": [*stamp["wide_lanes"], "-DSR_WIDE_LANES=16"]})
-    assert not mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": None})
+    # The flags are a record (they hold the checkout's path); another recipe (another width, say)
+    # compiles the library again.
+    assert mc.stamp_matches(PLANAR, units, stamp | {"wide_lanes": None})
+    assert not mc.stamp_matches(PLANAR, units, stamp | {"wide_recipe": stamp["wide_recipe"] | {"lanes": 16}})
 
 
 def test_a_library_from_another_cpu_or_build_mode_is_stale(units, monkeypatch):

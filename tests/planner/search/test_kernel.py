@@ -226,6 +226,35 @@ def test_nearest_within_is_exact_below_float_resolution_and_beyond_float_range()
         assert np.all(d[:200] == 0.0)
 
 
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="MXCSR is x86-64's")
+def test_nearest_within_is_exact_in_denormals_are_zero_mode(tmp_path):
+    """A process whose CPU reads subnormals as zero (the mode any library linked with -ffast-math
+    sets): rows within 1e-38 of zero, whose nearest float bounds would be subnormal, stay inside
+    their boxes."""
+    import ctypes
+    import subprocess
+
+    helper = tmp_path / "mxcsr.c"
+    helper.write_text("#include <xmmintrin.h>\n"
+                      "unsigned int daz_on(void) { unsigned int m = _mm_getcsr(); _mm_setcsr(m | 0x8040); return m; }\n"
+                      "void daz_off(unsigned int m) { _mm_setcsr(m); }\n")
+    subprocess.run(["cc", "-O1", "-fPIC", "-shared", "-o", str(tmp_path / "mxcsr.so"), str(helper)], check=True)
+    mxcsr = ctypes.CDLL(str(tmp_path / "mxcsr.so"))
+    mxcsr.daz_on.restype, mxcsr.daz_off.argtypes = ctypes.c_uint, [ctypes.c_uint]
+    model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
+    rng = np.random.default_rng(12)
+    nodes = 1e-40 * rng.normal(size=(2000, model.node_size))
+    queries = nodes[rng.integers(0, len(nodes), 300)]
+    scale = np.ones(model.node_size)
+    saved = mxcsr.daz_on()
+    try:
+        d, j = nearest_within(model, nodes, queries, scale, np.inf)
+    finally:
+        mxcsr.daz_off(saved)
+    assert np.all(d == 0.0)
+    assert np.array_equal(nodes[j], queries)
+
+
 def test_nearest_within_gives_ties_to_the_lowest_index_and_handles_empty_input():
     model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
     dim, ones = model.node_size, np.ones(model.node_size)

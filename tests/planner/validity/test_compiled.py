@@ -354,3 +354,14 @@ def test_clearance_within_the_touching_band_is_the_distance(model, setup):
         assert (want == 0.0) == (gap == 0.0) and got == pytest.approx(want, rel=1e-3, abs=1e-16), gap
     pts[2, 0] = np.nan
     assert np.isnan(ref.clearance(0.0, pts)) and np.isnan(compiled.clearance(0.0, pts))
+    # The satellite box beside that obstacle alone (it would reach others), aligned with it, its
+    # face `gap` from the obstacle's.
+    alone = CollisionChecker(sc.robot, sc.obstacles[:1], sc.margin)
+    alone_compiled = CompiledChecker(model, alone)
+    sat_half = np.asarray(ref.satellite_half, dtype=float)
+    angle = math.atan2(si, co)
+    for gap in (-1e-9, 1e-13, 2e-12):
+        pts = np.array([c + 1000.0 * v + (500 + 100 * k) * u for k in range(n + 2)])
+        pts[0] = c + (half[0] + sat_half[0] + gap) * u
+        want, got = alone.clearance(angle, pts), alone_compiled.clearance(angle, pts)
+        assert (want == 0.0) == (gap < 0.0) and got == pytest.approx(want, rel=1e-2, abs=1e-16), gap
