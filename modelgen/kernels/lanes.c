@@ -193,9 +193,10 @@ static const ln_unit LN_WIDE = {SR_WIDE_LANES, SR_FN(rhs_lanes_wide), SR_FN(rate
 
 /* Whether the wide unit computes the narrow unit's doubles here: a few pseudo-random states
    (angles within 1 rad, rates within 0.1 rad/s) under small torques for 0.1 s, propagated both
-   ways.  They must agree (the same ISO C operations, no contraction); should a compiler fuse a
-   multiply-add in the wide unit after all (AVX-512 has fused instructions that -mno-fma does not
-   forbid), the wide groups are not used. */
+   ways, and one with an angle beyond lane_math.h's range, which it must report.  They must agree
+   (the same ISO C operations, no contraction); should a compiler fuse a multiply-add in the wide
+   unit after all (AVX-512 has fused instructions that -mno-fma does not forbid), the wide groups
+   are not used.  A sample, not a proof: a difference that only some inputs show could pass. */
 static int ln_wide_agrees(void) {
   double x0[LN_D], u[SR_WIDE_LANES * SR_NJ], wide[SR_WIDE_LANES * SR_SUBSTEPS * LN_D];
   double narrow[SR_WIDE_LANES * SR_SUBSTEPS * LN_D];
@@ -213,7 +214,14 @@ static int ln_wide_agrees(void) {
     if (ln_group(LN_WIDE, x0, u, 0, SR_WIDE_LANES, 0.1, wide)) return 0;
     if (ln_narrow(x0, u, 0, SR_WIDE_LANES, 0.1, narrow) || memcmp(wide, narrow, sizeof wide) != 0) return 0;
   }
+#ifndef SR_LANE_LIBM
+  /* And the wide unit must say when an angle is beyond the range, for its groups to be redone
+     (libm's sines, SR_LANE_LIBM, have no range). */
+  x0[SR_NJ] = 3e5;
+  return ln_group(LN_WIDE, x0, u, 0, SR_WIDE_LANES, 0.1, wide) == 1;
+#else
   return 1;
+#endif
 }
 
 /* 0: not checked yet; 1: the wide groups are used; -1: not.  Threads calling at once (ctypes
