@@ -244,16 +244,6 @@ static int ln_wide_on(void) {
 }
 #endif
 
-/* 1 if propagate_lanes runs wide groups (the model has the wide unit and it agreed with the narrow
-   one in ln_wide_agrees), else 0. */
-SR_EXPORT int SR_FN(lanes_wide_active)(void) {
-#ifdef SR_WIDE_LANES
-  return ln_wide_on();
-#else
-  return 0;
-#endif
-}
-
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states) {
 #ifdef SR_WIDE_LANES
@@ -262,7 +252,8 @@ SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long lon
      They start at multiples of SR_LANES, and a wide group that meets an angle beyond the range is
      done again by ln_narrow: every propagation gets the doubles it gets without the wide unit. */
   long long c = 0;
-  while (ln_wide_on() && n - c > SR_LANES) {
+  const int wide = ln_wide_on();     /* once per call: the check's answer does not change */
+  while (wide && n - c > SR_LANES) {
     int used = n - c < SR_WIDE_LANES ? (int)(n - c) : SR_WIDE_LANES;
     if (ln_group(LN_WIDE, x0, u, c, used, dt, states) && ln_narrow(x0, u, c, used, dt, states)) return 1;
     c += used;
@@ -303,8 +294,6 @@ SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const doubl
   return 0;
 }
 #else
-SR_EXPORT int SR_FN(lanes_wide_active)(void) { return 0; }
-
 /* A model without the lane unit (more than LANE_MAX_JOINTS joints): one at a time. */
 SR_EXPORT int SR_FN(propagate_lanes)(const double* x0, const double* u, long long n, double dt,
                                      double* states) {
@@ -323,3 +312,13 @@ SR_EXPORT int SR_FN(extend_pvm_lanes)(long long n, const double* x0, const doubl
   return 0;
 }
 #endif
+
+/* 1 if propagate_lanes runs wide groups (the model has the wide unit, which modelgen/compile.py
+   builds only beside a lane unit, and it agreed with the narrow one in ln_wide_agrees), else 0. */
+SR_EXPORT int SR_FN(lanes_wide_active)(void) {
+#ifdef SR_WIDE_LANES
+  return ln_wide_on();
+#else
+  return 0;
+#endif
+}
