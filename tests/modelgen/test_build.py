@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from models import robot_toml, write_robot
+from processes import as_in_a_terminal
 
 from modelgen.build import BuildError, ensure_built, model_dir, user_cache_root
 from modelgen.spec import MAX_PLANAR_JOINTS, SpecError, load_robot
@@ -80,7 +81,7 @@ def test_ctrl_c_stops_a_generation_promptly_and_leaves_no_model(tmp_path, stop):
     path.write_text(text + "\n" + text[first:] + text[first:second] * 2)
     root = tmp_path / "generated"
     proc = subprocess.Popen([sys.executable, "-m", "planner.cli", "modelgen", str(path), "--out", str(root)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=as_in_a_terminal)
     deadline = time.monotonic() + 60
     while not any(p.name.endswith(".tmp") for p in root.glob(".*")) and time.monotonic() < deadline:
         time.sleep(0.1)

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import as_in_a_terminal
 
 pytestmark = pytest.mark.slow
 
@@ -21,7 +22,8 @@ def test_ctrl_c_ends_a_campaign_promptly_and_keeps_the_finished_runs(tmp_path):
     out = tmp_path / "campaign"
     args = [sys.executable, "-m", "planner.cli", "bench", str(SCENARIO_A), "--planners", "birrt-pvm",
             "--iterations", "3000", "--runs", "8", "--workers", "2", "--no-verify", "--no-plots", "--out", str(out)]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=as_in_a_terminal)
     deadline = time.monotonic() + 180
     runs = out / "runs" / "scenario-a" / "birrt-pvm" / "3000"
     while not list(runs.glob("seed-*.json")) and time.monotonic() < deadline:

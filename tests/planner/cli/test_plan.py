@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from processes import children_of, running
+from processes import as_in_a_terminal, children_of, running
 
 from planner.scenario import load_scenario
 
@@ -206,7 +206,7 @@ def test_a_terminated_plan_leaves_no_output_and_no_plot_worker(tmp_path, phase, 
     proc = subprocess.Popen([sys.executable, "-u", "-c", _PLAN_THEN_LIST_CHILDREN, mode, "plan", str(SCENARIO_A),
                              "--iterations", iterations, "--seed", "2", "--no-refine", "--out", str(out)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))   # as in a terminal
+                            preexec_fn=as_in_a_terminal)
     try:
         deadline = time.monotonic() + 60
         while _plot_worker_of(proc.pid) is None:         # the plot worker, forked before the plan
