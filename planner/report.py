@@ -115,8 +115,8 @@ class Tolerances:
 @dataclass(frozen=True)
 class SearchInfo:
     """The search's work and when it had a solution, comparable across planners (the peer tables)."""
-    propagations: int                   # calls of the shared propagator, settings.dt of dynamics each (the
-                                        # torque permutation propagates every combination)
+    propagations: int                   # propagations of the shared propagator the search used, settings.dt of
+                                        # dynamics each (the torque permutation uses every combination's)
     propagations_per_s: float           # propagations / tree-search time (PEPs excluded)
     time_to_solution_s: float | None    # OMPL: from the start of the search (PEPs included) to its first state
                                         # in the goal region (None: none); the paper's planners return their one
@@ -130,6 +130,8 @@ class SearchInfo:
     library_seed: int | None = None     # OMPL's global seed (the run's seed + 1)
     reproduction_error: float | None = None     # OMPL: largest deviation of its path's states from the shared
                                                 # propagator's (0: the edges are ours)
+    expansions_reused: int | None = None    # torque permutation: expansions that read a node's propagations
+                                            # kept from its earlier expansion instead of propagating again
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,13 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
   double gains[6];                  /* extend_pvm gains, this tree's time direction included */
   double dt;                        /* signed step of the torque permutation */
+  /* The torque permutation's propagations from a node, kept for its next expansions: most of them
+     start from a node expanded before (the trees' frontier nodes are the nearest to many samples),
+     and the propagations of a node are a function of it alone.  Slot node % expansion_slots. */
+  double* expansions;               /* expansion_slots x n_combos x S x D, as propagate_lanes writes them */
+  long long* expansion_node;        /* expansion_slots: the node a slot holds (-1: none) */
+  long long expansion_slots;        /* 0: none kept */
+  long long expansions_reused;      /* expansions that read a slot instead of propagating */
 } sr_search_tree;
 
 typedef struct {
@@ -459,7 +466,35 @@ static void sr_store_states(const double* colmajor, double* rows) {
     for (k = 0; k < SR_D; ++k) rows[s * SR_D + k] = colmajor[k * SR_S + s];
 }
 
-static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const double* near,
+/* The propagations of every combination from node `index` (at `near`) of tree t, in its slot of
+   the kept expansions (computed there unless the slot holds that node); *out is NULL if the tree
+   keeps none.  Returns 1 if a generated function failed (the slot is then left empty). */
+static int sr_kept_expansion(const sr_search_params* P, sr_search_tree* t, long long index,
+                             const double* near, const double** out) {
+  const long long per = (long long)SR_S * SR_D;
+  long long slot, c;
+  double* kept;
+  *out = 0;
+  if (t->expansion_slots <= 0 || index < 0) return 0;
+  slot = index % t->expansion_slots;
+  kept = t->expansions + slot * P->n_combos * per;
+  if (t->expansion_node[slot] != index) {
+    t->expansion_node[slot] = -1;
+    /* SR_CHUNK at a time, as without the slots: the lane groups fall where they would. */
+    for (c = 0; c < P->n_combos; c += SR_CHUNK) {
+      long long used = P->n_combos - c < SR_CHUNK ? P->n_combos - c : SR_CHUNK;
+      if (SR_FN(propagate_lanes)(near, P->combos + c * SR_NJ, used, t->dt, kept + c * per)) return 1;
+    }
+    t->expansion_node[slot] = index;
+  } else {
+    t->expansions_reused++;
+  }
+  *out = kept;
+  return 0;
+}
+
+/* One extension from node `index` of tree t (at `near`) toward `seed`: its states and torque. */
+static int sr_extend(const sr_search_params* P, sr_search_tree* t, long long index, const double* near,
                      const double* seed, double* states, double* torque) {
   casadi_real w[SR_W], out[SR_S * SR_D];
   casadi_int iw[SR_IW];
@@ -476,15 +511,18 @@ static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const d
   } else if (P->extension == 2) {
     if (SR_FN(extend_pvm_lanes)(1, near, seed, t->gains, states, torque)) return 1;
   } else {
-    /* The combinations SR_CHUNK at a time through lanes.c (which takes them in lane groups); the
-       first closest is kept. */
+    /* The combinations SR_CHUNK at a time through lanes.c (which takes them in lane groups), or
+       read from the node's kept expansion; the first closest is kept. */
     double best = INFINITY, group[SR_CHUNK * SR_S * SR_D];
+    const double* kept;
     long long c, k, l;
+    if (sr_kept_expansion(P, t, index, near, &kept)) return 1;
     for (c = 0; c < P->n_combos; c += SR_CHUNK) {
       long long used = P->n_combos - c < SR_CHUNK ? P->n_combos - c : SR_CHUNK;
-      if (SR_FN(propagate_lanes)(near, P->combos + c * SR_NJ, used, t->dt, group)) return 1;
+      const double* chunk = kept ? kept + c * SR_S * SR_D : group;
+      if (!kept && SR_FN(propagate_lanes)(near, P->combos + c * SR_NJ, used, t->dt, group)) return 1;
       for (l = 0; l < used; ++l) {
-        const double* last = group + (l * SR_S + SR_S - 1) * SR_D;
+        const double* last = chunk + (l * SR_S + SR_S - 1) * SR_D;
         double d2 = 0.0;
         for (k = 0; k < SR_D; ++k) {
           double diff = (last[k] - seed[k]) * P->scale[k];
@@ -492,7 +530,7 @@ static int sr_extend(const sr_search_params* P, const sr_search_tree* t, const d
         }
         if (d2 < best) {
           best = d2;
-          memcpy(states, group + l * SR_S * SR_D, sizeof(double) * SR_S * SR_D);
+          memcpy(states, chunk + l * SR_S * SR_D, sizeof(double) * SR_S * SR_D);
           for (k = 0; k < SR_NJ; ++k) torque[k] = P->combos[(c + l) * SR_NJ + k];
         }
       }
@@ -570,9 +608,9 @@ static void sr_step_start(const sr_search_params* P, sr_search_tree* tree, sr_st
   st->attempts++;
 }
 
-static int sr_step_extend(const sr_search_params* P, const sr_search_tree* tree, sr_step* step) {
+static int sr_step_extend(const sr_search_params* P, sr_search_tree* tree, sr_step* step) {
   if (step->near < 0) return 0;
-  return sr_extend(P, tree, tree->nodes + step->near * SR_D, step->seed, step->states, step->torque);
+  return sr_extend(P, tree, step->near, tree->nodes + step->near * SR_D, step->seed, step->states, step->torque);
 }
 
 /* The two trees' random-seed extensions of one iteration: in one lane call with PVM in SIMD lanes,

@@ -31,7 +31,9 @@ def _structs(dim: int):
                     ("torques", _p), ("scaled", _p), ("order", _p), ("points", _p), ("perm", _p),
                     ("block_capacity", _ll), ("kd", _p), ("kd_capacity", _ll), ("indexed", _ll),
                     ("rebuild_at", _ll), ("root", _ll), ("kd_used", _ll), ("blocks_used", _ll),
-                    ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl)]
+                    ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl),
+                    ("expansions", _p), ("expansion_node", _p), ("expansion_slots", _ll),
+                    ("expansions_reused", _ll)]
 
     class CParams(ctypes.Structure):
         _fields_ = [("scale", _dbl * dim), ("resolution", _dbl), ("com", _dbl * 2), ("limits", _p),
@@ -80,19 +82,42 @@ class _IndexArrays:
                            kd=_addr(self.kd), kd_capacity=len(self.kd))
 
 
-class _KernelTree:
-    """A Tree as the kernel sees it: its arrays plus the k-d tree arrays."""
+EXPANSION_BYTES = 8 * 2 ** 20
+"""Bytes per search tree for the torque permutation's kept expansions (the propagations of every
+combination from a node, for its next expansions: search.c, sr_kept_expansion)."""
 
-    def __init__(self, struct_type, sizes, tree: Tree, gains: np.ndarray, dt: float):
+
+def expansion_slots(combos: int, substeps: int, dim: int, capacity: int, budget: int | None = None) -> int:
+    """Nodes whose expansions a tree keeps: as many as ``budget`` bytes hold (default
+    :data:`EXPANSION_BYTES`; 0 keeps none), at least one otherwise, and no more than the tree has
+    room for."""
+    budget = EXPANSION_BYTES if budget is None else int(budget)
+    if budget <= 0:
+        return 0
+    return int(min(max(1, budget // (combos * substeps * dim * 8)), capacity))
+
+
+class _KernelTree:
+    """A Tree as the kernel sees it: its arrays plus the k-d tree arrays, and for the torque
+    permutation (``combos`` propagations per expansion) the slots of its kept expansions."""
+
+    def __init__(self, struct_type, sizes, tree: Tree, gains: np.ndarray, dt: float, combos: int = 0):
         self.tree = tree
         for arr in (tree.nodes, tree.parent, tree.edges, tree.torques):
             assert arr.flags.c_contiguous
         self._index = _IndexArrays(sizes, tree.nodes)
-        self.c = struct_type(count=tree.count, capacity=len(tree.nodes), parent=_addr(tree.parent),
+        cap, dim = tree.nodes.shape
+        substeps = tree.edges.shape[1]
+        slots = expansion_slots(combos, substeps, dim, cap) if combos else 0
+        self._expansions = np.empty((slots, combos * substeps * dim))
+        self._expansion_node = np.full(slots, -1, dtype=np.int64)
+        self.c = struct_type(count=tree.count, capacity=cap, parent=_addr(tree.parent),
                              edges=_addr(tree.edges), torques=_addr(tree.torques), **self._index.fields,
                              indexed=0, rebuild_at=0, root=-1, kd_used=0, blocks_used=0,
                              last_near=-1, last_target=-1,
-                             gains=(_dbl * 6)(*gains), dt=dt)
+                             gains=(_dbl * 6)(*gains), dt=dt, expansions=_addr(self._expansions),
+                             expansion_node=_addr(self._expansion_node), expansion_slots=slots,
+                             expansions_reused=0)
 
     def sync(self) -> None:
         self.tree.count = int(self.c.count)
@@ -133,7 +158,8 @@ class SearchKernel:
                               shoot_radius=variant.shoot_radius, shoot_accept=variant.shoot_accept,
                               max_torque=_addr(self._max_torque))
         sizes = _sizes_fn(model)
-        self.trees = [_KernelTree(CTree, sizes, t, g, d * dt) for t, g, d in zip(trees, gains, (+1, -1))]
+        self.trees = [_KernelTree(CTree, sizes, t, g, d * dt, 0 if combos is None else len(self._combos))
+                      for t, g, d in zip(trees, gains, (+1, -1))]
         self.state = CState(pair=(_ll * 2)(*pair), best=best, attempts=0, rejected=0, repeats=0,
                             stalled=0, shot_pair=(_ll * 2)(-1, -1))
 
@@ -179,7 +205,9 @@ class SearchKernel:
         s = self.state
         return {"attempts": int(s.attempts), "rejected": int(s.rejected), "repeated_connections": int(s.repeats),
                 "stalled_connections": int(s.stalled), "connect_more": int(s.connect_more),
-                "biased_samples": int(s.biased), "shots": int(s.shots), "shots_accepted": int(s.shots_accepted)}
+                "biased_samples": int(s.biased), "shots": int(s.shots), "shots_accepted": int(s.shots_accepted),
+                **({"expansions_reused": sum(int(t.c.expansions_reused) for t in self.trees)}
+                   if any(t.c.expansion_slots for t in self.trees) else {})}
 
 
 def _sizes_fn(model: Model):

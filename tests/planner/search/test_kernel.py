@@ -15,7 +15,8 @@ import pytest
 from planner.model import load_model
 from planner.scenario import load_scenario, with_settings
 from planner.search import grow_birrt, grow_rrt
-from planner.search.kernel import nearest_within
+from planner.search import kernel as search_kernel
+from planner.search.kernel import expansion_slots, nearest_within
 from planner.search.pep import find_peps
 from planner.search.reference import grow_birrt_reference, grow_rrt_reference
 from planner.search.variants import PAPER, VARIANTS, ConnectVariant
@@ -50,6 +51,39 @@ def test_kernel_grows_the_reference_trees(name, extension, iterations):
                                 iterations=iterations)
     _assert_same_search(fast, slow, iterations)
     assert fast.stats["stalled_connections"] > 0      # the progress rule is exercised too
+
+
+def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keeps(monkeypatch):
+    """A node's expansion is a function of the node alone, so reading it from the kept expansions
+    (search.c, sr_kept_expansion) must grow the trees that propagating every time grows: with none
+    kept, with one slot (a node's expansion evicted by almost every other node's) and with the
+    default slots, which most expansions read."""
+    sc, model, checker, com, peps = _setup("scenario_b")
+    results = {}
+    for budget in (0, 1, search_kernel.EXPANSION_BYTES):
+        monkeypatch.setattr(search_kernel, "EXPANSION_BYTES", budget)
+        results[budget] = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(3), extension="torque",
+                                     iterations=2000)
+    none, one, default = results.values()
+    assert "expansions_reused" not in none.stats
+    assert 0 < one.stats["expansions_reused"] < default.stats["expansions_reused"]
+    assert default.stats["expansions_reused"] > 0.5 * default.stats["attempts"]
+    for other in (one, default):
+        assert other.pair == none.pair and other.distance == none.distance
+        assert {k: v for k, v in other.stats.items() if k != "expansions_reused"} == none.stats
+        for a, b in zip(other.trees, none.trees):
+            k = len(a)
+            assert k == len(b) > a.roots
+            for field in ("nodes", "parent", "edges", "torques"):
+                assert np.array_equal(getattr(a, field)[:k], getattr(b, field)[:k]), field
+
+
+def test_the_kept_expansions_fit_their_bytes():
+    per_node = 27 * 4 * 8 * 8                       # the 3-joint arm: 27 combinations of 4 states of 8
+    assert expansion_slots(27, 4, 8, 10 ** 6, budget=0) == 0
+    assert expansion_slots(27, 4, 8, 10 ** 6, budget=1) == 1      # at least one
+    assert expansion_slots(27, 4, 8, 10 ** 6, budget=100 * per_node + per_node - 1) == 100
+    assert expansion_slots(27, 4, 8, 50, budget=100 * per_node) == 50      # no more than the tree's nodes
 
 
 VARIANT_CASES = [("scenario_a", VARIANTS["birrt-connect"]), ("scenario_b", VARIANTS["birrt-bias"]),
