@@ -13,7 +13,7 @@ import os
 from modelgen.spec import SpecError
 
 __all__ = ["ResourceError", "memory_budget", "estimate_plan_bytes", "check_plan_resources", "check_samples",
-           "LIMITS", "format_bytes", "SPATIAL_PEP_ATTITUDES"]
+           "LIMITS", "format_bytes", "SPATIAL_PEP_ATTITUDES", "TORQUE_EXPANSION_BYTES"]
 
 BUDGET_FRACTION = 0.75
 """Of the machine's physical memory, what one command may plan to use."""
@@ -28,6 +28,11 @@ LIMITS = {
 """Counts beyond which a setting is refused whatever the memory (each far beyond any use)."""
 
 _TEMPORARIES = 3.0          # working copies beside the arrays counted (NumPy temporaries, k-d trees)
+
+TORQUE_EXPANSION_BYTES = 32 * 2 ** 20
+"""Bytes per search tree for the torque permutation's kept expansions (the propagations of every
+combination from a node, for its next expansions: planner.search.kernel, search.c's
+sr_kept_expansion)."""
 
 
 class ResourceError(SpecError):
@@ -56,10 +61,14 @@ def estimate_plan_bytes(scenario) -> dict[str, float]:
     s, n = scenario.settings, scenario.robot.n
     dim, substeps = (7 if _spatial(scenario) else 2) + 2 * n, 4
     trees = 2
-    per_node = 8 * (dim * (substeps + 4) + n + 6)       # node, edge states, torques, parent; kernel copies
+    torque = s.planner == "birrt-torque"
+    # node, edge states, torques, parent; the kernel's copies (the torque permutation's with a table
+    # of the distinct rows)
+    per_node = 8 * (dim * (substeps + 4) + n + 7 + (5 if torque else 0))
     samples = scenario.duration * s.sample_rate + 1
+    kept = trees * TORQUE_EXPANSION_BYTES if torque else 0
     return {
-        "iterations": _TEMPORARIES * trees * (s.iterations + 1) * per_node,
+        "iterations": _TEMPORARIES * trees * (s.iterations + 1) * per_node + kept,
         "duration": _TEMPORARIES * 4 * samples * 8 * (3 * n + 9),     # trajectory, spline, verification, checks
         "smooth_points": _TEMPORARIES * 8 * s.smooth_points * 8 * (n + 1) * 40,   # dense edge checks
         "pep_starts": _TEMPORARIES * s.pep_starts * _pep_angles(scenario) * 8 * (4 * n + 12),

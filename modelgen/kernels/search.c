@@ -76,8 +76,8 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   long long block_capacity;         /* at least capacity / 8 + 2 (see SR_BUILD_LEAF) */
   struct sr_kd_node* kd;            /* kd_capacity entries */
   long long kd_capacity;            /* at least 2 block_capacity */
-  long long indexed;                /* nodes [0, indexed) are in the k-d tree */
-  long long rebuild_at;             /* rebuilt balanced when `indexed` reaches it (4x the last) */
+  long long indexed;                /* nodes [0, indexed) are in the k-d tree, or their twins are */
+  long long rebuild_at;             /* rebuilt balanced when `distinct` reaches it (4x the last) */
   long long root;                   /* -1: empty */
   long long kd_used, blocks_used;
   long long last_near, last_target; /* this tree's previous connection step (-1: none yet) */
@@ -85,11 +85,24 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   double dt;                        /* signed step of the torque permutation */
   /* The torque permutation's propagations from a node, kept for its next expansions: most of them
      start from a node expanded before (the trees' frontier nodes are the nearest to many samples),
-     and the propagations of a node are a function of it alone.  Slot node % expansion_slots. */
+     and the propagations of a node are a function of it alone.  A node's slot is its rank among
+     the distinct rows (rank[], below) modulo expansion_slots: the most recent distinct nodes,
+     where the frontier is, have a slot each. */
   double* expansions;               /* expansion_slots x n_combos x S x D, as propagate_lanes writes them */
   long long* expansion_node;        /* expansion_slots: the node a slot holds (-1: none) */
   long long expansion_slots;        /* 0: none kept */
   long long expansions_reused;      /* expansions that read a slot instead of propagating */
+  /* A node whose scaled row is bit for bit an earlier node's (its first twin) stays out of the
+     k-d tree: a query finds the first at the same distance, and ties go to the lower index, so the
+     answer is the same.  The torque permutation's trees are mostly such twins (a frontier node's
+     3^n children, added again at each expansion that picks the same combination). */
+  long long* first;                 /* capacity: the lowest node of this node's row (itself if none) */
+  long long* rank;                  /* capacity, with the table: how many distinct rows came before this
+                                       node's */
+  long long* rows_seen;             /* row_slots: the distinct rows' nodes, open addressing (-1: empty) */
+  long long row_slots;              /* a power of two above capacity; 0: no table, every node its own first
+                                       (the PVM's trees, which have almost no twins) */
+  long long distinct;               /* nodes [0, indexed) that are their row's first: the k-d tree's rows */
 } sr_search_tree;
 
 typedef struct {
@@ -287,14 +300,16 @@ static void sr_kd_fill(sr_search_tree* t, long long id, long long* idx, long lon
   }
 }
 
-/* Nodes [0, count) (their scaled rows written) into a balanced tree. */
+/* The distinct ones of nodes [0, count) (their scaled rows written, first[] set) into a balanced
+   tree. */
 static void sr_kd_rebuild(sr_search_tree* t, long long count) {
-  long long i;
-  for (i = 0; i < count; ++i) t->order[i] = i;
+  long long i, m = 0;
+  for (i = 0; i < count; ++i)
+    if (t->first[i] == i) t->order[m++] = i;
   t->kd_used = t->blocks_used = 0;
   t->root = sr_new_leaf(t);
-  sr_kd_fill(t, t->root, t->order, count, SR_BUILD_LEAF);
-  t->rebuild_at = 4 * count > SR_FIRST_REBUILD ? 4 * count : SR_FIRST_REBUILD;
+  sr_kd_fill(t, t->root, t->order, m, SR_BUILD_LEAF);
+  t->rebuild_at = 4 * m > SR_FIRST_REBUILD ? 4 * m : SR_FIRST_REBUILD;
 }
 
 /* Node i (its scaled row written) into the tree: down to its leaf, split if it overflows. */
@@ -430,14 +445,38 @@ static long long sr_nearest(const sr_search_tree* t, const double* scale, const 
   return best;
 }
 
-/* Scale the nodes added since the last call and put them in the k-d tree. */
+/* Node i's first twin (the lowest node whose scaled row is bit for bit node i's), from the table of
+   the distinct rows of nodes [0, i), to which node i is added if it has none (then it is its own);
+   node i itself for a tree without the table. */
+static long long sr_first_twin(sr_search_tree* t, long long i) {
+  const unsigned char* row = (const unsigned char*)(t->scaled + i * SR_D);
+  unsigned long long h = 1469598103934665603ULL, slot;
+  size_t b;
+  if (t->row_slots <= 0) return i;
+  for (b = 0; b < sizeof(double) * SR_D; ++b) h = (h ^ row[b]) * 1099511628211ULL;    /* FNV-1a */
+  for (slot = h & (unsigned long long)(t->row_slots - 1);; slot = (slot + 1) & (unsigned long long)(t->row_slots - 1)) {
+    long long j = t->rows_seen[slot];
+    if (j < 0) {
+      t->rows_seen[slot] = i;
+      return i;
+    }
+    if (memcmp(t->scaled + j * SR_D, row, sizeof(double) * SR_D) == 0) return j;
+  }
+}
+
+/* Scale the nodes added since the last call and put those that are their row's first in the k-d
+   tree. */
 static void sr_index_new_nodes(sr_search_tree* t, const double* scale) {
   int k;
   for (; t->indexed < t->count; ++t->indexed) {
     long long i = t->indexed;
     for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
-    if (t->root >= 0 && i < t->rebuild_at) sr_kd_insert(t, i);
+    t->first[i] = sr_first_twin(t, i);
+    if (t->row_slots > 0) t->rank[i] = t->first[i] == i ? t->distinct : t->rank[t->first[i]];
+    if (t->first[i] != i) continue;
+    if (t->root >= 0 && t->distinct < t->rebuild_at) sr_kd_insert(t, i);
     else sr_kd_rebuild(t, i + 1);
+    ++t->distinct;
   }
 }
 
@@ -449,8 +488,14 @@ SR_EXPORT void SR_FN(nearest_within)(sr_search_tree* t, const double* scale, con
                                      double bound, long long* index, double* dist) {
   long long i;
   int k;
-  for (i = 0; i < t->count; ++i)
+  for (i = 0; i < t->row_slots; ++i) t->rows_seen[i] = -1;
+  t->distinct = 0;
+  for (i = 0; i < t->count; ++i) {
     for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
+    t->first[i] = sr_first_twin(t, i);
+    if (t->row_slots > 0) t->rank[i] = t->first[i] == i ? t->distinct : t->rank[t->first[i]];
+    t->distinct += t->first[i] == i;
+  }
   t->indexed = t->count;
   t->root = -1;
   if (t->count > 0) sr_kd_rebuild(t, t->count);
@@ -476,7 +521,7 @@ static int sr_kept_expansion(const sr_search_params* P, sr_search_tree* t, long 
   double* kept;
   *out = 0;
   if (t->expansion_slots <= 0 || index < 0) return 0;
-  slot = index % t->expansion_slots;
+  slot = (t->row_slots > 0 ? t->rank[index] : index) % t->expansion_slots;
   kept = t->expansions + slot * P->n_combos * per;
   if (t->expansion_node[slot] != index) {
     t->expansion_node[slot] = -1;
@@ -653,7 +698,9 @@ static long long sr_add_node(const sr_search_params* P, sr_search_tree* tree, co
   memcpy(tree->torques + i * SR_NJ, torque, sizeof(double) * SR_NJ);
   tree->parent[i] = parent;
   sr_index_new_nodes(tree, P->scale);
-  if (other == 0) return i;
+  /* A twin cannot come closer to the other tree than its first did: every pair of the first with
+     a node of the other tree was measured, at whichever of the two came later. */
+  if (other == 0 || tree->first[i] != i) return i;
   j = sr_nearest(other, P->scale, node, -1, st->best, &dist);
   if (j >= 0 && dist < st->best) {
     st->best = dist;

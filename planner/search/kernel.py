@@ -11,6 +11,7 @@ import ctypes
 import numpy as np
 
 from ..model import Model
+from ..resources import TORQUE_EXPANSION_BYTES
 from ..validity import CompiledChecker
 from .tree import Tree
 from .variants import PAPER, ConnectVariant
@@ -33,7 +34,8 @@ def _structs(dim: int):
                     ("rebuild_at", _ll), ("root", _ll), ("kd_used", _ll), ("blocks_used", _ll),
                     ("last_near", _ll), ("last_target", _ll), ("gains", _dbl * 6), ("dt", _dbl),
                     ("expansions", _p), ("expansion_node", _p), ("expansion_slots", _ll),
-                    ("expansions_reused", _ll)]
+                    ("expansions_reused", _ll), ("first", _p), ("rank", _p), ("rows_seen", _p), ("row_slots", _ll),
+                    ("distinct", _ll)]
 
     class CParams(ctypes.Structure):
         _fields_ = [("scale", _dbl * dim), ("resolution", _dbl), ("com", _dbl * 2), ("limits", _p),
@@ -65,13 +67,18 @@ def _check_layout(model: Model, structs) -> None:
 
 class _IndexArrays:
     """The arrays of a k-d tree over the rows of ``nodes`` (C-contiguous, one node per row), as
-    the kernel's search_sizes asks for them; ``fields`` are the tree struct's members that point
-    to them."""
+    the kernel's search_sizes asks for them, and with ``twins`` the table of their distinct rows (a
+    node whose row an earlier node has then stays out of the k-d tree); ``fields`` are the tree
+    struct's members that point to them."""
 
-    def __init__(self, sizes, nodes: np.ndarray):
+    def __init__(self, sizes, nodes: np.ndarray, twins: bool):
         cap, dim = nodes.shape
         self.scaled = np.empty_like(nodes)
         self.order = np.empty(cap, dtype=np.int64)
+        self.first = np.empty(cap, dtype=np.int64)
+        self.rank = np.empty(cap if twins else 0, dtype=np.int64)
+        slots = 1 << (2 * max(cap, 1) - 1).bit_length() if twins else 0    # at most half full
+        self.rows_seen = np.full(slots, -1, dtype=np.int64)
         blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
         sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
         self.points = np.empty((blocks.value * block_rows.value, dim))
@@ -79,12 +86,13 @@ class _IndexArrays:
         self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
         self.fields = dict(nodes=_addr(nodes), scaled=_addr(self.scaled), order=_addr(self.order),
                            points=_addr(self.points), perm=_addr(self.perm), block_capacity=blocks.value,
-                           kd=_addr(self.kd), kd_capacity=len(self.kd))
+                           kd=_addr(self.kd), kd_capacity=len(self.kd), first=_addr(self.first),
+                           rank=_addr(self.rank), rows_seen=_addr(self.rows_seen), row_slots=len(self.rows_seen),
+                           distinct=0)
 
 
-EXPANSION_BYTES = 8 * 2 ** 20
-"""Bytes per search tree for the torque permutation's kept expansions (the propagations of every
-combination from a node, for its next expansions: search.c, sr_kept_expansion)."""
+EXPANSION_BYTES = TORQUE_EXPANSION_BYTES
+"""Bytes per search tree for the torque permutation's kept expansions (search.c, sr_kept_expansion)."""
 
 
 def expansion_slots(combos: int, substeps: int, dim: int, capacity: int, budget: int | None = None) -> int:
@@ -105,7 +113,7 @@ class _KernelTree:
         self.tree = tree
         for arr in (tree.nodes, tree.parent, tree.edges, tree.torques):
             assert arr.flags.c_contiguous
-        self._index = _IndexArrays(sizes, tree.nodes)
+        self._index = _IndexArrays(sizes, tree.nodes, twins=combos > 0)    # the torque permutation's are many
         cap, dim = tree.nodes.shape
         substeps = tree.edges.shape[1]
         slots = expansion_slots(combos, substeps, dim, cap) if combos else 0
@@ -238,7 +246,7 @@ def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: 
         raise ValueError(f"nearest_within: expected a bound >= 0 (inf for none), got {bound!r}")
     structs = _structs(dim)
     _check_layout(model, structs)
-    index_arrays = _IndexArrays(_sizes_fn(model), nodes)
+    index_arrays = _IndexArrays(_sizes_fn(model), nodes, twins=True)
     tree = structs[0](count=len(nodes), capacity=len(nodes), **index_arrays.fields, root=-1)
     fn = model.lib[f"{model.robot.c_name}_nearest_within"]
     fn.argtypes = [_p, _p, _p, _ll, _dbl, _p, _p]

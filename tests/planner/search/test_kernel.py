@@ -78,6 +78,64 @@ def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keep
                 assert np.array_equal(getattr(a, field)[:k], getattr(b, field)[:k]), field
 
 
+def test_twins_stay_out_of_the_k_d_tree(monkeypatch):
+    """The torque permutation's trees are mostly twins (rows bit for bit an earlier node's): each
+    node's first twin, its rank among the distinct rows and the count of distinct rows (the k-d
+    tree's rows) are those NumPy finds.  (That the trees are still the reference's is
+    test_kernel_grows_the_reference_trees.)"""
+    kernels = []
+
+    class Recorded(search_kernel.SearchKernel):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            kernels.append(self)
+
+    monkeypatch.setattr("planner.search.birrt.SearchKernel", Recorded)
+    sc, model, checker, com, peps = _setup("scenario_b")
+    grow_birrt(model, sc, checker, com, peps, np.random.default_rng(8), extension="torque", iterations=600)
+    for kt in kernels[0].trees:
+        count = kt.tree.count
+        rows = kt._index.scaled[:count]
+        _, first_index, inverse = np.unique(rows.view(np.void(rows.itemsize * rows.shape[1])).ravel(),
+                                            return_index=True, return_inverse=True)
+        first = first_index[inverse.ravel()]
+        assert np.array_equal(kt._index.first[:count], first)
+        distinct = np.flatnonzero(first == np.arange(count))
+        assert int(kt.c.distinct) == len(distinct) < count                 # twins there are
+        rank = np.empty(count, dtype=np.int64)
+        rank[distinct] = np.arange(len(distinct))
+        assert np.array_equal(kt._index.rank[:count], rank[first])
+
+
+def test_nearest_within_answers_the_lowest_of_twin_rows():
+    """Rows repeated bit for bit stay out of the k-d tree after the first: the answer is still the
+    lowest index of the nearest rows, including rows that differ only in the sign of a zero (not
+    twins, but at the same distance from every query), and rows one ulp from a twin in any one
+    coordinate are not twins."""
+    model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
+    rng = np.random.default_rng(21)
+    dim = model.node_size
+    for trial in range(20):
+        base = rng.normal(size=(int(rng.integers(1, 60)), dim))
+        base[rng.random(base.shape) < 0.2] = 0.0
+        nodes = base[rng.integers(0, len(base), int(rng.integers(1, 3000)))]
+        signed = rng.random(nodes.shape) < 0.3
+        nodes = np.where(signed & (nodes == 0.0), -0.0, nodes)
+        near = nodes[rng.integers(0, len(nodes), dim)].copy()
+        near[np.arange(dim), np.arange(dim)] = np.nextafter(near[np.arange(dim), np.arange(dim)], np.inf)
+        nodes = np.vstack([nodes, near])
+        queries = np.vstack([nodes[rng.integers(0, len(nodes), 100 - dim)], near, rng.normal(size=(100, dim))])
+        scale = rng.uniform(0.3, 3.0, dim)
+        d, j = nearest_within(model, nodes, queries, scale, np.inf)
+        # Scaled, then subtracted, as the kernel does: rows one ulp apart may scale to twins.
+        brute = np.linalg.norm(queries[:, None] * scale - nodes[None] * scale, axis=2)
+        np.testing.assert_array_equal(j[:100], brute[:100].argmin(axis=1))     # argmin: the first of the nearest
+        assert np.all(d[:100] == 0.0)
+        # Random queries: a near-twin's distance differs from its twin's by rounding, which the
+        # kernel and NumPy sum in different orders.
+        np.testing.assert_allclose(brute[np.arange(len(queries)), j], brute.min(axis=1), rtol=1e-15, atol=0)
+
+
 def test_the_kept_expansions_fit_their_bytes():
     per_node = 27 * 4 * 8 * 8                       # the 3-joint arm: 27 combinations of 4 states of 8
     assert expansion_slots(27, 4, 8, 10 ** 6, budget=0) == 0
