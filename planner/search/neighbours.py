@@ -3,6 +3,10 @@
 The logarithmic method: points enter a small buffer searched by brute force; when it fills
 it becomes a KD-tree, and trees of equal size merge, so there are O(log N) trees and each
 point is re-indexed O(log N) times.  Nothing is rebuilt on every insertion.
+
+A query answers the lowest index of the points equal to the nearest one (as numbers: a zero's
+sign does not count), as the search kernel does: a KD-tree picks any of equidistant points, and
+the torque permutation's trees are mostly twins.
 """
 from __future__ import annotations
 
@@ -15,6 +19,8 @@ class NeighbourForest:
     def __init__(self, dim: int, capacity: int, buffer_size: int = 128):
         self.dim = dim
         self.points = np.empty((capacity, dim))
+        self.first = np.empty(capacity, dtype=np.int64)     # the lowest index of an equal point
+        self._seen: dict[bytes, int] = {}
         self.count = 0
         self.buffer_size = buffer_size
         self._trees: list[tuple[object, int, int]] = []     # (cKDTree, first index, size)
@@ -31,8 +37,13 @@ class NeighbourForest:
             grown = np.empty((max(2 * len(self.points), self.count + k), self.dim))
             grown[:self.count] = self.points[:self.count]
             self.points = grown
+            first = np.empty(len(grown), dtype=np.int64)
+            first[:self.count] = self.first[:self.count]
+            self.first = first
         idx = np.arange(self.count, self.count + k)
         self.points[self.count:self.count + k] = points
+        for i in idx:       # + 0.0: -0.0 becomes 0.0, an equal point
+            self.first[i] = self._seen.setdefault((self.points[i] + 0.0).tobytes(), int(i))
         self.count += k
         while self.count - self._buffer_start >= self.buffer_size:
             self._flush(self._buffer_start + self.buffer_size)
@@ -65,4 +76,6 @@ class NeighbourForest:
             d = np.sqrt(d2[np.arange(len(x)), j])
             better = d < best_d
             best_d[better], best_i[better] = d[better], j[better] + self._buffer_start
+        found = best_i >= 0
+        best_i[found] = self.first[best_i[found]]
         return best_d, best_i

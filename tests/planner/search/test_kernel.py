@@ -81,8 +81,8 @@ def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keep
 def test_twins_stay_out_of_the_k_d_tree(monkeypatch):
     """The torque permutation's trees are mostly twins (rows bit for bit an earlier node's): each
     node's first twin, its rank among the distinct rows and the count of distinct rows (the k-d
-    tree's rows) are those NumPy finds.  (That the trees are still the reference's is
-    test_kernel_grows_the_reference_trees.)"""
+    tree's rows) are those NumPy finds, and the trees are the reference's (whose forest answers
+    the lowest twin too: before it did, this seed's trees differed at a repeated connection step)."""
     kernels = []
 
     class Recorded(search_kernel.SearchKernel):
@@ -92,7 +92,10 @@ def test_twins_stay_out_of_the_k_d_tree(monkeypatch):
 
     monkeypatch.setattr("planner.search.birrt.SearchKernel", Recorded)
     sc, model, checker, com, peps = _setup("scenario_b")
-    grow_birrt(model, sc, checker, com, peps, np.random.default_rng(8), extension="torque", iterations=600)
+    fast = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(8), extension="torque", iterations=600)
+    slow = grow_birrt_reference(model, sc, checker, com, peps, np.random.default_rng(8), extension="torque",
+                                iterations=600)
+    _assert_same_search(fast, slow, 600)
     for kt in kernels[0].trees:
         count = kt.tree.count
         rows = kt._index.scaled[:count]
@@ -179,9 +182,9 @@ def _assert_same_search(fast, slow, iterations):
         assert np.array_equal(a.nodes[:k], b.nodes[:k])
         assert np.array_equal(a.edges[:k], b.edges[:k])
         assert np.array_equal(a.torques[:k], b.torques[:k])
-        # Parents may differ only between identical nodes (a torque permutation that keeps a
-        # node at rest reproduces it; the nearest-neighbour structures break such ties differently).
-        assert np.array_equal(a.nodes[a.parent[a.roots:k]], b.nodes[b.parent[b.roots:k]])
+        # Nearest-node ties between twins (the torque permutation's trees are mostly twins) go to
+        # the lowest index in both, so the parents are the same too.
+        assert np.array_equal(a.parent[:k], b.parent[:k])
 
 
 def test_no_node_is_added_twice_by_repeated_connection_steps():

@@ -65,6 +65,26 @@ def test_random_insert_query_sequences(buffer_size, dim):
         assert max(merges_seen) >= 2
 
 
+@pytest.mark.parametrize("buffer_size", [1, 4, 128])
+def test_twins_answer_their_lowest_index(buffer_size):
+    """Points repeated bit for bit (the torque permutation's trees are mostly such twins): a query
+    gets the lowest index of the nearest point's twins, in the buffer, in a KD-tree or across
+    both, as the search kernel's k-d tree answers; points that differ only in a zero's sign are
+    equal points too (at the same distance from every query)."""
+    rng = np.random.default_rng(buffer_size)
+    base = rng.normal(size=(30, 8))
+    base[:10, :3] = 0.0
+    forest = NeighbourForest(8, 10, buffer_size=buffer_size)
+    stored = base[rng.integers(0, len(base), 600)]
+    stored = np.where((stored == 0.0) & (rng.random(stored.shape) < 0.5), -0.0, stored)
+    for k in range(0, len(stored), 37):
+        forest.add(stored[k:k + 37])
+    queries = np.vstack([base, base + 1e-6 * rng.normal(size=base.shape), rng.normal(size=(20, 8))])
+    _, i = forest.query(queries)
+    d2 = ((queries[:, None, :] - stored[None, :, :]) ** 2).sum(axis=2)
+    np.testing.assert_array_equal(i, d2.argmin(axis=1))      # argmin: the first of the nearest
+
+
 def test_single_query_row_and_empty_buffer():
     rng = np.random.default_rng(5)
     forest = NeighbourForest(3, 10, buffer_size=4)
