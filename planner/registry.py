@@ -64,15 +64,16 @@ def _resolve(target: str):
     return getattr(importlib.import_module(module), function)
 
 
-# Costs measured at 75,000 iterations: about 11 (BiRRT PVM), 108 (torque permutation) and 27 (RRT PVM)
-# us/iteration; only the order matters.
+# Costs: a whole run's wall time at 75,000 iterations in the default campaign (2 workers), about 1.4 s
+# (BiRRT PVM), 1.4 s (torque permutation, since it keeps its expansions and leaves twins out of its
+# k-d trees) and 1.15 s (RRT PVM); only the order matters.
 _SPATIAL_BIRRT = "planner.spatial.search:run_spatial_birrt"
 PLANNERS: dict[str, PlannerEntry] = {e.name: e for e in (
     PlannerEntry("birrt-pvm", "BiRRT PVM", 2, "pvm", "planner.search.run:run_birrt", 1.0, "#1f4e9c", "o",
                  spatial_search=_SPATIAL_BIRRT),
-    PlannerEntry("birrt-torque", "BiRRT torque permutation", 2, "torque", "planner.search.run:run_birrt", 9.0,
+    PlannerEntry("birrt-torque", "BiRRT torque permutation", 2, "torque", "planner.search.run:run_birrt", 1.0,
                  "#d62728", "s"),
-    PlannerEntry("rrt-pvm", "RRT PVM", 1, "pvm", "planner.search.run:run_rrt", 2.4, "#2ca02c", "^"),
+    PlannerEntry("rrt-pvm", "RRT PVM", 1, "pvm", "planner.search.run:run_rrt", 0.8, "#2ca02c", "^"),
     # OMPL's control planners on the same problem (planner.search.ompl_problem).  Their runs end at
     # a wall-clock budget or their first exact solution, not at an iteration count: the cost only
     # puts them among the dearest runs.
