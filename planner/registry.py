@@ -31,7 +31,7 @@ class PlannerEntry:
     trees: int                  # 2: grown from the start and from the PEPs; 1: from the start only
     extension: str              # "pvm" or "torque": how a node grows toward its seed
     search: str                 # "module:function" of the search (see the module docstring)
-    cost: float                 # relative cost per iteration (the campaign starts the dearest runs first)
+    cost: float                 # relative cost of a run per iteration (the campaign starts the dearest runs first)
     color: str                  # plot colour
     marker: str                 # plot marker
     paper: bool = True          # one of the paper's three planners (Tables III-VII)

@@ -76,7 +76,7 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   long long block_capacity;         /* at least capacity / 8 + 2 (see SR_BUILD_LEAF) */
   struct sr_kd_node* kd;            /* kd_capacity entries */
   long long kd_capacity;            /* at least 2 block_capacity */
-  long long indexed;                /* nodes [0, indexed) are in the k-d tree, or their twins are */
+  long long indexed;                /* nodes [0, indexed) are in the k-d tree, or their first twins are */
   long long rebuild_at;             /* rebuilt balanced when `distinct` reaches it (4x the last) */
   long long root;                   /* -1: empty */
   long long kd_used, blocks_used;
@@ -100,7 +100,7 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   long long* rank;                  /* capacity, with the table: how many distinct rows came before this
                                        node's */
   long long* rows_seen;             /* row_slots: the distinct rows' nodes, open addressing (-1: empty) */
-  long long row_slots;              /* a power of two above capacity; 0: no table, every node its own first
+  long long row_slots;              /* a power of two, at least 2 x capacity; 0: no table, every node its own first
                                        (the PVM's trees, which have almost no twins) */
   long long distinct;               /* nodes [0, indexed) that are their row's first: the k-d tree's rows */
 } sr_search_tree;

@@ -78,6 +78,7 @@ class _IndexArrays:
         self.first = np.empty(cap, dtype=np.int64)
         self.rank = np.empty(cap if twins else 0, dtype=np.int64)
         slots = 1 << (2 * max(cap, 1) - 1).bit_length() if twins else 0    # at most half full
+        assert slots & (slots - 1) == 0                     # search.c masks with slots - 1
         self.rows_seen = np.full(slots, -1, dtype=np.int64)
         blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
         sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
@@ -97,12 +98,9 @@ EXPANSION_BYTES = TORQUE_EXPANSION_BYTES
 
 def expansion_slots(combos: int, substeps: int, dim: int, capacity: int, budget: int | None = None) -> int:
     """Nodes whose expansions a tree keeps: as many as ``budget`` bytes hold (default
-    :data:`EXPANSION_BYTES`; 0 keeps none), at least one otherwise, and no more than the tree has
-    room for."""
+    :data:`EXPANSION_BYTES`; none if one does not fit), and no more than the tree has room for."""
     budget = EXPANSION_BYTES if budget is None else int(budget)
-    if budget <= 0:
-        return 0
-    return int(min(max(1, budget // (combos * substeps * dim * 8)), capacity))
+    return int(min(max(0, budget) // (combos * substeps * dim * 8), capacity))
 
 
 class _KernelTree:

@@ -39,8 +39,19 @@ class _BiRRTLoop:
         self.space, self.trees, self.pair, self.best = space, trees, list(pair), best
         self.validator, self.extenders, self.keep, self.connect_steps = validator, extenders, keep, connect_steps
         self.last = [(-1, -1), (-1, -1)]     # each tree's previous connection step: (nearest node, target)
+        # Each tree's distinct rows (scaled, a zero's sign not counted): a twin of an earlier node is
+        # not measured against the other tree, as the kernel does not (it cannot come closer than its
+        # first; measured anyway, rounding could let it win by an ulp).
+        self.seen = [{}, {}]
+        for tree, seen in zip(trees, self.seen):
+            for i in range(len(tree)):
+                self._is_twin(seen, tree, i)
         self.stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0,
                       "connect_more": 0, "biased_samples": 0, "shots": 0, "shots_accepted": 0}
+
+    def _is_twin(self, seen: dict, tree: Tree, i: int) -> bool:
+        key = (self.space.scaled(tree.nodes[i]) + 0.0).tobytes()
+        return seen.setdefault(key, i) != i
 
     def extend(self, t: int, near: np.ndarray, seed: np.ndarray, connect: bool):
         """One extension of tree t from node `near` (an index array of one) toward `seed`: the new
@@ -57,6 +68,8 @@ class _BiRRTLoop:
             self.stats["stalled_connections"] += 1
             return None
         new = tree.add(states[:, -1], near, states, torques)[0]
+        if self._is_twin(self.seen[t], tree, int(new)):
+            return int(new)
         d, j = other.nearest(tree.nodes[new][None, :])
         if d[0] < self.best:
             self.best = float(d[0])

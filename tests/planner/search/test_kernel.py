@@ -53,17 +53,20 @@ def test_kernel_grows_the_reference_trees(name, extension, iterations):
     assert fast.stats["stalled_connections"] > 0      # the progress rule is exercised too
 
 
-def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keeps(monkeypatch):
+@pytest.mark.parametrize("name,iterations", [("scenario_b", 2000), ("scenario_c", 300)])
+def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keeps(monkeypatch, name, iterations):
     """A node's expansion is a function of the node alone, so reading it from the kept expansions
     (search.c, sr_kept_expansion) must grow the trees that propagating every time grows: with none
     kept, with one slot (a node's expansion evicted by almost every other node's) and with the
-    default slots, which most expansions read."""
-    sc, model, checker, com, peps = _setup("scenario_b")
+    default slots, which most expansions read.  Scenario C's 4-joint arm has 81 combinations, more
+    than one lanes.c call takes (64): its slots are written in two parts."""
+    sc, model, checker, com, peps = _setup(name)
+    one_slot = 3 ** model.n * model.substeps * model.node_size * 8          # bytes of one slot
     results = {}
-    for budget in (0, 1, search_kernel.EXPANSION_BYTES):
+    for budget in (0, one_slot, search_kernel.EXPANSION_BYTES):
         monkeypatch.setattr(search_kernel, "EXPANSION_BYTES", budget)
         results[budget] = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(3), extension="torque",
-                                     iterations=2000)
+                                     iterations=iterations)
     none, one, default = results.values()
     assert "expansions_reused" not in none.stats
     assert 0 < one.stats["expansions_reused"] < default.stats["expansions_reused"]
@@ -142,9 +145,27 @@ def test_nearest_within_answers_the_lowest_of_twin_rows():
 def test_the_kept_expansions_fit_their_bytes():
     per_node = 27 * 4 * 8 * 8                       # the 3-joint arm: 27 combinations of 4 states of 8
     assert expansion_slots(27, 4, 8, 10 ** 6, budget=0) == 0
-    assert expansion_slots(27, 4, 8, 10 ** 6, budget=1) == 1      # at least one
+    assert expansion_slots(27, 4, 8, 10 ** 6, budget=per_node - 1) == 0      # none if one does not fit
+    assert expansion_slots(27, 4, 8, 10 ** 6, budget=per_node) == 1
     assert expansion_slots(27, 4, 8, 10 ** 6, budget=100 * per_node + per_node - 1) == 100
     assert expansion_slots(27, 4, 8, 50, budget=100 * per_node) == 50      # no more than the tree's nodes
+
+
+TWIN_CASES = [("scenario_a", 4, PAPER), ("scenario_a", 9, PAPER),
+              ("scenario_a", 6, ConnectVariant(connect_steps=4, bias=0.3)), ("scenario_b", 8, PAPER)]
+
+
+@pytest.mark.parametrize("name,seed,variant", TWIN_CASES)
+def test_the_torque_permutation_grows_the_reference_trees_where_twins_tie(name, seed, variant):
+    """Seeds where a twin's distance to the other tree, measured by SciPy's rounding, came out an
+    ulp below its first's and took the closest pair in the reference (before it skipped twins, as
+    the kernel does), and where the reference's KD-forest picked another twin than the lowest."""
+    sc, model, checker, com, peps = _setup(name)
+    fast = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(seed), extension="torque",
+                      iterations=500, variant=variant)
+    slow = grow_birrt_reference(model, sc, checker, com, peps, np.random.default_rng(seed), extension="torque",
+                                iterations=500, variant=variant)
+    _assert_same_search(fast, slow, 500)
 
 
 VARIANT_CASES = [("scenario_a", VARIANTS["birrt-connect"]), ("scenario_b", VARIANTS["birrt-bias"]),
