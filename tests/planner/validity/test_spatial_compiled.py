@@ -84,3 +84,23 @@ def test_compiled_spatial_checker_without_obstacles(panda):
     sat, points = sm.fn["sat_position"].batch(e, q, com), sm.fn["joint_positions"].batch(e, q, com)
     want = reference.valid_states(e, sat, points, q)
     np.testing.assert_array_equal(compiled.valid_configs(np.column_stack([e, q]), com), want)
+
+
+def test_configurations_not_finite_are_invalid_as_in_the_reference(panda):
+    """A configuration whose attitude or joints are not finite is invalid, in the compiled checker
+    (its pre-tests included: fmin and fmax pass over a NaN) as in the reference."""
+    robot, sm = panda
+    rng = np.random.default_rng(9)
+    com = sm.system_com(np.array([1.0, 0, 0, 0]), np.zeros(robot.n))
+    reference = SpatialChecker(robot, _obstacles(rng), 0.02, [])
+    compiled = CompiledSpatialChecker(sm.model, reference)
+    q = np.zeros((6, robot.n))
+    q[5, -1] = np.nan
+    e = np.array([[1.0, 0, 0, 0], [np.nan, 0, 0, 0], [0, 1e200, 0, 0], [1.0, np.inf, 0, 0], [0.5, 0.5, 0.5, 0.5],
+                  [1.0, 0, 0, 0]])
+    with np.errstate(invalid="ignore", over="ignore"):
+        sat, points = sm.fn["sat_position"].batch(e, q, com), sm.fn["joint_positions"].batch(e, q, com)
+        want = reference.valid_states(e, sat, points, q)
+    got = compiled.valid_configs(np.column_stack([e, q]), com)
+    np.testing.assert_array_equal(got, want)
+    assert not got[1:4].any() and not got[5]
