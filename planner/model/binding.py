@@ -124,7 +124,10 @@ class CompiledFunction:
 
         An argument holding one item's numbers is shared by every item (stride 0).
         """
-        arrays, strides, count = self._prepare(args)
+        return self._run(*self._prepare(args))
+
+    def _run(self, arrays, strides, count):
+        """The batch call on prepared arguments (:meth:`_prepare`)."""
         count = 1 if count is None else count
         n_in, n_out = max(1, len(arrays)), max(1, len(self.outputs))
         # Pointer arrays per call (not per object): concurrent batches cannot mix arguments.
@@ -178,9 +181,9 @@ class CompiledFunction:
 
     def _call_general(self, args):
         """Any arguments: batches, wrong ones (for the error), or a call while the buffers are busy."""
-        arrays, _, count = self._prepare(args)
-        out = self.batch(*arrays)
-        if count is not None:
+        prepared = self._prepare(args)
+        out = self._run(*prepared)
+        if prepared[2] is not None:
             return out
         return tuple(o[0] for o in out) if isinstance(out, tuple) else out[0]
 
