@@ -104,7 +104,8 @@ static double segment_box(const double* p0, const double* p1, const box3* bx) {
 
 /* Pre-tests that decide without the exact distance when a pair is clearly apart: a lower bound of
    the distance above the limit by more than SR_APART (far beyond the rounding of either, about
-   1e-15 m) means the exact distance is above it too, so the verdict is the exact test's. */
+   1e-15 m for the few metres of a robot's coordinates; it grows with them, past 1e-9 m only
+   beyond 1e6 m) means the exact distance is above it too, so the verdict is the exact test's. */
 #define SR_APART 1e-9
 
 /* Is the capsule p0->p1 of radius r farther than `margin` from the box?  The segment's bounding box
@@ -118,9 +119,8 @@ static int capsule_box_apart(const double* p0, const double* p1, double r, const
     double lo = fmin(a[k], b[k]) - bx->h[k], hi = -bx->h[k] - fmax(a[k], b[k]), g = fmax(fmax(lo, hi), 0.0);
     gap2 += g * g;
   }
-  /* fmin and fmax pass over a NaN: a segment with a coordinate not finite gets the exact test (the
-     joint limits already refuse a joint angle that is not finite, and an attitude that is not
-     makes every point so; this keeps the pre-test sound whatever the caller passes). */
+  /* fmin and fmax pass over a NaN: a segment with a coordinate not finite (a huge attitude
+     quaternion's, for one) gets the exact test. */
   if (isfinite(a[0] + a[1] + a[2] + b[0] + b[1] + b[2]) && sqrt(gap2) - r > margin + SR_APART) return 1;
   return segment_box(p0, p1, bx) - r > margin;
 }
@@ -129,14 +129,15 @@ static int capsule_box_apart(const double* p0, const double* p1, double r, const
    the half lengths gives the lower bound; otherwise the exact test, written as it always was. */
 static int capsules_apart(const double* p0, const double* p1, double rp, const double* q0, const double* q1,
                           double rq) {
-  double m[3], dp[3], dq[3];
+  double m[3], dp[3], dq[3], bound;
   int k;
   for (k = 0; k < 3; ++k) {
-    m[k] = 0.5 * (p0[k] + p1[k]) - 0.5 * (q0[k] + q1[k]);
+    m[k] = 0.5 * ((p0[k] - q0[k]) + (p1[k] - q1[k]));     /* differences first: rounding of the separation */
     dp[k] = p1[k] - p0[k];
     dq[k] = q1[k] - q0[k];
   }
-  if (sqrt(dot3(m, m)) - 0.5 * sqrt(dot3(dp, dp)) - 0.5 * sqrt(dot3(dq, dq)) - rp - rq > SR_APART) return 1;
+  bound = sqrt(dot3(m, m)) - 0.5 * sqrt(dot3(dp, dp)) - 0.5 * sqrt(dot3(dq, dq)) - rp - rq;
+  if (isfinite(bound) && bound > SR_APART) return 1;      /* an overflow (inf) decides nothing */
   return segment_segment(p0, p1, q0, q1) - rp - rq > 0.0;
 }
 

@@ -40,8 +40,10 @@ class _BiRRTLoop:
         self.validator, self.extenders, self.keep, self.connect_steps = validator, extenders, keep, connect_steps
         self.last = [(-1, -1), (-1, -1)]     # each tree's previous connection step: (nearest node, target)
         # Each tree's distinct rows (scaled, a zero's sign not counted): a twin of an earlier node is
-        # not measured against the other tree, as the kernel does not (it cannot come closer than its
-        # first; measured anyway, rounding could let it win by an ulp).
+        # not measured against the other tree (it cannot come closer than its first; measured anyway,
+        # SciPy's rounding could let it win by an ulp).  The kernel skips the twins of the torque
+        # permutation's trees (its PVM trees have no table, and rows differing in a zero's sign are
+        # distinct to it): measuring those gives the same doubles, so the outcome is the same.
         self.seen = [{}, {}]
         for tree, seen in zip(trees, self.seen):
             for i in range(len(tree)):

@@ -87,7 +87,7 @@ def test_compiled_spatial_checker_without_obstacles(panda):
 
 
 def test_configurations_not_finite_are_invalid_as_in_the_reference(panda):
-    """A configuration whose attitude or joints are not finite is invalid, in the compiled checker
+    """A configuration whose attitude or joints are not finite is invalid in the compiled checker
     (its pre-tests included: fmin and fmax pass over a NaN) as in the reference."""
     robot, sm = panda
     rng = np.random.default_rng(9)
