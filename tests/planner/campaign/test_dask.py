@@ -106,8 +106,11 @@ def test_runs_on_a_cluster_address_are_computed_exactly_once(tmp_path, cluster):
 
 
 def _kill_a_busy_worker(client, killed: dict, deadline: float, out: Path) -> None:
-    """Wait until a worker has been running one campaign task for a second (well inside it: runs
-    take seconds), then SIGKILL its process; record which run files were written before."""
+    """Wait until a worker has had campaign tasks for a second, then SIGKILL its process; record
+    which run files were written by 0.3 s after the kill: a run the worker finished just before
+    its death may still be on its way to the command (the worker's processing list also holds its
+    queued tasks, so the kill can come right after a run ends), and a run computed again after the
+    kill takes longer than that."""
     pids = client.run(os.getpid)
     while time.monotonic() < deadline:
         busy = {w: set(keys) for w, keys in client.processing().items() if keys and w in pids}
@@ -115,9 +118,10 @@ def _kill_a_busy_worker(client, killed: dict, deadline: float, out: Path) -> Non
             time.sleep(1.0)
             now = {w: set(keys) for w, keys in client.processing().items()}
             for worker, keys in busy.items():
-                if keys & now.get(worker, set()):       # the same task still running on it
-                    done = set(_reports(out)) if out.exists() else set()
+                if keys & now.get(worker, set()):       # the same task still on it
                     os.kill(pids[worker], signal.SIGKILL)
+                    time.sleep(0.3)
+                    done = set(_reports(out)) if out.exists() else set()
                     killed.update(worker=worker, pid=pids[worker], keys=list(keys), done_before=done)
                     return
         time.sleep(0.1)
@@ -126,9 +130,9 @@ def _kill_a_busy_worker(client, killed: dict, deadline: float, out: Path) -> Non
 @pytest.mark.slow
 def test_a_worker_killed_during_a_campaign_loses_no_run(tmp_path, cluster):
     c, client = cluster
-    # Runs long enough (seconds each, since the post-processing is compiled) for the killer to find
-    # a busy worker.
-    config = cc.CampaignConfig((str(SCENARIO_A),), planners=("birrt-pvm",), iterations=(20000,), runs=4,
+    # Runs long enough (more than a second each) for the killer to find a busy worker, and for a
+    # run computed again after the kill to end after the killer's look at the run files.
+    config = cc.CampaignConfig((str(SCENARIO_A),), planners=("birrt-pvm",), iterations=(75000,), runs=4,
                                verify=True, refine=True, dask=c.scheduler_address)
     killed: dict = {}
     killer = threading.Thread(target=_kill_a_busy_worker,
@@ -143,7 +147,7 @@ def test_a_worker_killed_during_a_campaign_loses_no_run(tmp_path, cluster):
     assert len({(s.seed, s.planner) for s in summary.computed}) == 4         # none delivered twice
     reports = _reports(tmp_path / "c")
     assert sorted(r["seed"] for r in reports.values()) == [1, 2, 3, 4]
-    # The run it was computing (and any after it) came from the other worker; only runs it had
+    # The run it was computing (and any after it) came from another worker; only runs it had
     # finished before it was killed carry its pid.
     after = {name for name in reports if name not in killed["done_before"]}
     assert after and all(reports[name]["run"]["pid"] != killed["pid"] for name in after)
