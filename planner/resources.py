@@ -12,6 +12,8 @@ import os
 
 from modelgen.spec import SpecError
 
+from . import registry
+
 __all__ = ["ResourceError", "memory_budget", "estimate_plan_bytes", "check_plan_resources", "check_samples",
            "LIMITS", "format_bytes", "SPATIAL_PEP_ATTITUDES", "TORQUE_EXPANSION_BYTES"]
 
@@ -61,7 +63,8 @@ def estimate_plan_bytes(scenario) -> dict[str, float]:
     s, n = scenario.settings, scenario.robot.n
     dim, substeps = (7 if _spatial(scenario) else 2) + 2 * n, 4
     trees = 2
-    torque = s.planner == "birrt-torque"
+    entry = registry.PLANNERS.get(s.planner)
+    torque = entry is not None and entry.extension == "torque"
     # node, edge states, torques, parent; the kernel's copies (the torque permutation's with a table
     # of the distinct rows)
     per_node = 8 * (dim * (substeps + 4) + n + 7 + (5 if torque else 0))

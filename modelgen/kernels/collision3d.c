@@ -62,12 +62,10 @@ static void to_box(const box3* bx, const double* p, double* out) {
   for (j = 0; j < 3; ++j) out[j] = bx->R[j] * d[0] + bx->R[3 + j] * d[1] + bx->R[6 + j] * d[2];
 }
 
-/* Exact distance between segment p0->p1 and a box. */
-static double segment_box(const double* p0, const double* p1, const box3* bx) {
-  double a[3], b[3], d[3], br[8], best = INFINITY;
+/* Exact distance between segment a->b, its ends in the box's axes (to_box), and the box. */
+static double segment_box(const double* a, const double* b, const box3* bx) {
+  double d[3], br[8], best = INFINITY;
   int k, m = 0, i, j;
-  to_box(bx, p0, a);
-  to_box(bx, p1, b);
   for (k = 0; k < 3; ++k) d[k] = b[k] - a[k];
   br[m++] = 0.0;
   for (k = 0; k < 3; ++k) {
@@ -109,7 +107,8 @@ static double segment_box(const double* p0, const double* p1, const box3* bx) {
 #define SR_APART 1e-9
 
 /* Is the capsule p0->p1 of radius r farther than `margin` from the box?  The segment's bounding box
-   in the box's axes gives the lower bound; otherwise the exact test, written as it always was. */
+   in the box's axes gives the lower bound; otherwise the exact test, written as it always was, on
+   the same ends in the box's axes. */
 static int capsule_box_apart(const double* p0, const double* p1, double r, const box3* bx, double margin) {
   double a[3], b[3], gap2 = 0.0;
   int k;
@@ -122,7 +121,7 @@ static int capsule_box_apart(const double* p0, const double* p1, double r, const
   /* fmin and fmax pass over a NaN: a segment with a coordinate not finite (a huge attitude
      quaternion's, for one) gets the exact test. */
   if (isfinite(a[0] + a[1] + a[2] + b[0] + b[1] + b[2]) && sqrt(gap2) - r > margin + SR_APART) return 1;
-  return segment_box(p0, p1, bx) - r > margin;
+  return segment_box(a, b, bx) - r > margin;
 }
 
 /* Are the capsules p0->p1 (radius rp) and q0->q1 (radius rq) apart?  Their midpoints' distance less

@@ -464,16 +464,22 @@ static long long sr_first_twin(sr_search_tree* t, long long i) {
   }
 }
 
+/* Scale node i's row and find its first twin and rank (the distinct rows before it: t->distinct);
+   1 if it is its row's first. */
+static int sr_scale_row(sr_search_tree* t, long long i, const double* scale) {
+  int k;
+  for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
+  t->first[i] = sr_first_twin(t, i);
+  if (t->row_slots > 0) t->rank[i] = t->first[i] == i ? t->distinct : t->rank[t->first[i]];
+  return t->first[i] == i;
+}
+
 /* Scale the nodes added since the last call and put those that are their row's first in the k-d
    tree. */
 static void sr_index_new_nodes(sr_search_tree* t, const double* scale) {
-  int k;
   for (; t->indexed < t->count; ++t->indexed) {
     long long i = t->indexed;
-    for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
-    t->first[i] = sr_first_twin(t, i);
-    if (t->row_slots > 0) t->rank[i] = t->first[i] == i ? t->distinct : t->rank[t->first[i]];
-    if (t->first[i] != i) continue;
+    if (!sr_scale_row(t, i, scale)) continue;
     if (t->root >= 0 && t->distinct < t->rebuild_at) sr_kd_insert(t, i);
     else sr_kd_rebuild(t, i + 1);
     ++t->distinct;
@@ -487,15 +493,9 @@ static void sr_index_new_nodes(sr_search_tree* t, const double* scale) {
 SR_EXPORT void SR_FN(nearest_within)(sr_search_tree* t, const double* scale, const double* queries, long long n,
                                      double bound, long long* index, double* dist) {
   long long i;
-  int k;
   for (i = 0; i < t->row_slots; ++i) t->rows_seen[i] = -1;
   t->distinct = 0;
-  for (i = 0; i < t->count; ++i) {
-    for (k = 0; k < SR_D; ++k) t->scaled[i * SR_D + k] = t->nodes[i * SR_D + k] * scale[k];
-    t->first[i] = sr_first_twin(t, i);
-    if (t->row_slots > 0) t->rank[i] = t->first[i] == i ? t->distinct : t->rank[t->first[i]];
-    t->distinct += t->first[i] == i;
-  }
+  for (i = 0; i < t->count; ++i) t->distinct += sr_scale_row(t, i, scale);
   t->indexed = t->count;
   t->root = -1;
   if (t->count > 0) sr_kd_rebuild(t, t->count);
@@ -520,7 +520,7 @@ static int sr_kept_expansion(const sr_search_params* P, sr_search_tree* t, long 
   long long slot, c;
   double* kept;
   *out = 0;
-  if (t->expansion_slots <= 0 || index < 0) return 0;
+  if (t->expansion_slots <= 0) return 0;
   slot = (t->row_slots > 0 ? t->rank[index] : index) % t->expansion_slots;
   kept = t->expansions + slot * P->n_combos * per;
   if (t->expansion_node[slot] != index) {

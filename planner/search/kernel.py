@@ -10,8 +10,8 @@ import ctypes
 
 import numpy as np
 
+from .. import resources
 from ..model import Model
-from ..resources import TORQUE_EXPANSION_BYTES
 from ..validity import CompiledChecker
 from .tree import Tree
 from .variants import PAPER, ConnectVariant
@@ -92,14 +92,11 @@ class _IndexArrays:
                            distinct=0)
 
 
-EXPANSION_BYTES = TORQUE_EXPANSION_BYTES
-"""Bytes per search tree for the torque permutation's kept expansions (search.c, sr_kept_expansion)."""
-
-
 def expansion_slots(combos: int, substeps: int, dim: int, capacity: int, budget: int | None = None) -> int:
     """Nodes whose expansions a tree keeps: as many as ``budget`` bytes hold (default
-    :data:`EXPANSION_BYTES`; none if one does not fit), and no more than the tree has room for."""
-    budget = EXPANSION_BYTES if budget is None else int(budget)
+    :data:`planner.resources.TORQUE_EXPANSION_BYTES`; none if one does not fit), and no more than
+    the tree has room for."""
+    budget = resources.TORQUE_EXPANSION_BYTES if budget is None else int(budget)
     return int(min(max(0, budget) // (combos * substeps * dim * 8), capacity))
 
 
@@ -209,11 +206,12 @@ class SearchKernel:
     @property
     def stats(self) -> dict:
         s = self.state
-        return {"attempts": int(s.attempts), "rejected": int(s.rejected), "repeated_connections": int(s.repeats),
-                "stalled_connections": int(s.stalled), "connect_more": int(s.connect_more),
-                "biased_samples": int(s.biased), "shots": int(s.shots), "shots_accepted": int(s.shots_accepted),
-                **({"expansions_reused": sum(int(t.c.expansions_reused) for t in self.trees)}
-                   if any(t.c.expansion_slots for t in self.trees) else {})}
+        stats = {"attempts": int(s.attempts), "rejected": int(s.rejected), "repeated_connections": int(s.repeats),
+                 "stalled_connections": int(s.stalled), "connect_more": int(s.connect_more),
+                 "biased_samples": int(s.biased), "shots": int(s.shots), "shots_accepted": int(s.shots_accepted)}
+        if any(t.c.expansion_slots for t in self.trees):        # the torque permutation's kept expansions
+            stats["expansions_reused"] = sum(int(t.c.expansions_reused) for t in self.trees)
+        return stats
 
 
 def _sizes_fn(model: Model):

@@ -12,7 +12,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NeighbourForest"]
+__all__ = ["NeighbourForest", "FirstRows"]
+
+
+class FirstRows:
+    """The lowest index of each distinct row seen, rows equal as numbers (a zero's sign does not
+    count: such rows are at the same distance from every point)."""
+
+    def __init__(self):
+        self._seen: dict[bytes, int] = {}
+
+    def add(self, row: np.ndarray, i: int) -> int:
+        """Row i's lowest index: an earlier equal row's, else i."""
+        return self._seen.setdefault((np.asarray(row) + 0.0).tobytes(), i)      # + 0.0: -0.0 becomes 0.0
 
 
 class NeighbourForest:
@@ -20,7 +32,7 @@ class NeighbourForest:
         self.dim = dim
         self.points = np.empty((capacity, dim))
         self.first = np.empty(capacity, dtype=np.int64)     # the lowest index of an equal point
-        self._seen: dict[bytes, int] = {}
+        self._firsts = FirstRows()
         self.count = 0
         self.buffer_size = buffer_size
         self._trees: list[tuple[object, int, int]] = []     # (cKDTree, first index, size)
@@ -42,8 +54,8 @@ class NeighbourForest:
             self.first = first
         idx = np.arange(self.count, self.count + k)
         self.points[self.count:self.count + k] = points
-        for i in idx:       # + 0.0: -0.0 becomes 0.0, an equal point
-            self.first[i] = self._seen.setdefault((self.points[i] + 0.0).tobytes(), int(i))
+        for i in idx:
+            self.first[i] = self._firsts.add(self.points[i], int(i))
         self.count += k
         while self.count - self._buffer_start >= self.buffer_size:
             self._flush(self._buffer_start + self.buffer_size)

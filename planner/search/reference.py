@@ -17,6 +17,7 @@ import numpy as np
 from ..validity import EdgeValidator
 from .birrt import sample_blocks, start_birrt
 from .extend import make_extender
+from .neighbours import FirstRows
 from .result import TreeSearchResult
 from .rrt import RRT_XI, start_rrt
 from .tree import Tree
@@ -44,16 +45,12 @@ class _BiRRTLoop:
         # SciPy's rounding could let it win by an ulp).  The kernel skips the twins of the torque
         # permutation's trees (its PVM trees have no table, and rows differing in a zero's sign are
         # distinct to it): measuring those gives the same doubles, so the outcome is the same.
-        self.seen = [{}, {}]
-        for tree, seen in zip(trees, self.seen):
+        self.firsts = [FirstRows(), FirstRows()]
+        for tree, firsts in zip(trees, self.firsts):
             for i in range(len(tree)):
-                self._is_twin(seen, tree, i)
+                firsts.add(space.scaled(tree.nodes[i]), i)
         self.stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0,
                       "connect_more": 0, "biased_samples": 0, "shots": 0, "shots_accepted": 0}
-
-    def _is_twin(self, seen: dict, tree: Tree, i: int) -> bool:
-        key = (self.space.scaled(tree.nodes[i]) + 0.0).tobytes()
-        return seen.setdefault(key, i) != i
 
     def extend(self, t: int, near: np.ndarray, seed: np.ndarray, connect: bool):
         """One extension of tree t from node `near` (an index array of one) toward `seed`: the new
@@ -70,7 +67,7 @@ class _BiRRTLoop:
             self.stats["stalled_connections"] += 1
             return None
         new = tree.add(states[:, -1], near, states, torques)[0]
-        if self._is_twin(self.seen[t], tree, int(new)):
+        if self.firsts[t].add(self.space.scaled(tree.nodes[new]), int(new)) != new:
             return int(new)
         d, j = other.nearest(tree.nodes[new][None, :])
         if d[0] < self.best:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planner import resources
 from planner.model import load_model
 from planner.scenario import load_scenario, with_settings
 from planner.search import grow_birrt, grow_rrt
@@ -63,8 +64,8 @@ def test_the_torque_permutation_grows_the_same_trees_whatever_expansions_it_keep
     sc, model, checker, com, peps = _setup(name)
     one_slot = 3 ** model.n * model.substeps * model.node_size * 8          # bytes of one slot
     results = {}
-    for budget in (0, one_slot, search_kernel.EXPANSION_BYTES):
-        monkeypatch.setattr(search_kernel, "EXPANSION_BYTES", budget)
+    for budget in (0, one_slot, resources.TORQUE_EXPANSION_BYTES):
+        monkeypatch.setattr(resources, "TORQUE_EXPANSION_BYTES", budget)
         results[budget] = grow_birrt(model, sc, checker, com, peps, np.random.default_rng(3), extension="torque",
                                      iterations=iterations)
     none, one, default = results.values()

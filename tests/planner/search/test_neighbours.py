@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planner.scenario import load_scenario
-from planner.search.neighbours import NeighbourForest
+from planner.search.neighbours import FirstRows, NeighbourForest
 from planner.search.space import StateSpace
 from planner.search.tree import Tree
 
@@ -132,3 +132,10 @@ def test_tree_nearest_matches_metric():
         full = space.distance(tree.nodes[:len(tree)][None, :, :], x[:, None, :])
         assert np.array_equal(i, full.argmin(axis=1))
         np.testing.assert_allclose(d, full.min(axis=1), rtol=1e-12)
+
+
+def test_first_rows_are_the_lowest_index_of_equal_rows():
+    firsts = FirstRows()
+    rows = [np.array([1.0, 0.0]), np.array([2.0, 3.0]), np.array([1.0, -0.0]), np.array([2.0, 3.0]),
+            np.array([1.0, np.nextafter(0.0, 1.0)])]
+    assert [firsts.add(r, i) for i, r in enumerate(rows)] == [0, 1, 0, 1, 4]
