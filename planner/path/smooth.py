@@ -87,9 +87,13 @@ def corner_sweeps(q: np.ndarray, sweeps: int, segments_ok: Callable[[np.ndarray]
     point by `rate` times the part of its second difference across the path, toward its
     neighbours.  After each half-sweep ``segments_ok(path)`` judges every segment of the whole path
     (its satellite angles move with every point), and moved points next to a failing segment go
-    back, until the path passes (up to 8 times; a half-sweep that still fails is dropped)."""
+    back, until the path passes (up to 8 times; a half-sweep that still fails is dropped).
+    A sweep that keeps neither half leaves the path as it found it, and the next would repeat it
+    exactly (every step is a function of the path): the sweeps end there, as in the compiled
+    statement (``postprocess.c``)."""
     q = np.array(q, dtype=float)
     for _ in range(int(sweeps)):
+        kept = False
         for first in (1, 2):
             idx = np.arange(first, len(q) - 1, 2)
             # Only the step across the path: along it, the step would even out the cosine
@@ -111,5 +115,7 @@ def corner_sweeps(q: np.ndarray, sweeps: int, segments_ok: Callable[[np.ndarray]
             else:
                 bad = ~segments_ok(trial)
             if not bad.any():
-                q = trial
+                q, kept = trial, True
+        if not kept:
+            break
     return q

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.path.smooth import cosine_resample, round_corners, shortcut
+from planner.path.smooth import corner_sweeps, cosine_resample, round_corners, shortcut
 
 
 def _corner_path(points=41):
@@ -55,3 +55,21 @@ def test_round_corners_puts_back_points_next_to_failing_segments():
     assert segments_ok(rounded).all()
     k = np.argmin(np.linalg.norm(q - [1.0, 0.0], axis=1))
     assert np.allclose(rounded[k], q[k], atol=1e-3)
+
+
+def test_corner_sweeps_end_when_a_sweep_keeps_neither_half():
+    # A segment that fails whatever moves (the path's own): every half-sweep is dropped, the
+    # path comes back unchanged, and the sweeps after the first are not tried (they would repeat
+    # it exactly); the compiled statement ends there too.
+    q = _corner_path()
+    calls = []
+
+    def segments_ok(p):
+        calls.append(p.copy())
+        ok = np.ones(len(p) - 1, dtype=bool)
+        ok[5] = False
+        return ok
+
+    out = corner_sweeps(q, 20, segments_ok)
+    assert np.array_equal(out, q)
+    assert len(calls) == 2 * 9         # one sweep: two halves, each 8 attempts and the final check
