@@ -91,18 +91,31 @@ def _residual_function(model, goal, com):
     return ca.Function("pep_residual", [e, q], [res, ca.jacobian(res, q)])
 
 
+class _Rows:
+    """The residual and its Jacobian at chosen rows of a batch.  CasADi's serial map evaluates each
+    row on its own, so a row gets the same values whatever else is evaluated with it; the maps
+    are the whole batch's and power-of-two sizes below it (padded with a repeated row), so that
+    few are built."""
+
+    def __init__(self, fn, batch: int):
+        self.fn, self.batch, self._maps = fn, batch, {}
+
+    def __call__(self, att, q):
+        k = len(q)
+        size = min(1 << (k - 1).bit_length(), self.batch)
+        if size not in self._maps:
+            self._maps[size] = self.fn.map(size)
+        pad = np.r_[np.arange(k), np.zeros(size - k, dtype=int)]
+        r, J = self._maps[size](att[pad].T, q[pad].T)
+        return r.full().T[:k], J.full().reshape(12, size, -1).transpose(1, 0, 2)[:k]
+
+
 def _solve(fn, att, q):
-    """Batched Levenberg-Marquardt on q from every start (attitudes fixed)."""
+    """Batched Levenberg-Marquardt on q from every start (attitudes fixed).  A trial step is
+    evaluated at the rows still iterating only: the others keep their values."""
     N = len(q)
-    batch = fn.map(N)
-
-    def evaluate(qs):
-        r, J = batch(att.T, qs.T)
-        r = np.asarray(r).T
-        J = np.asarray(J).reshape(12, N, -1).transpose(1, 0, 2)
-        return r, J
-
-    r, J = evaluate(q)
+    evaluate = _Rows(fn, N)
+    r, J = evaluate(att, q)
     norm, lam = np.linalg.norm(r, axis=1), np.full(N, 1e-3)
     for _ in range(MAX_ITERATIONS):
         active = (norm >= TOLERANCE) & (lam < 1e8)
@@ -113,7 +126,9 @@ def _solve(fn, att, q):
         dq = -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
         dq *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
         trial = np.where(active[:, None], q + dq, q)
-        r_t, J_t = evaluate(trial)
+        rows = np.flatnonzero(active)
+        r_t, J_t = r.copy(order="K"), J.copy(order="K")     # the evaluation's layout: the sums' order
+        r_t[rows], J_t[rows] = evaluate(att[rows], trial[rows])
         n_t = np.linalg.norm(r_t, axis=1)
         better = active & (n_t < norm)
         q = np.where(better[:, None], trial, q)

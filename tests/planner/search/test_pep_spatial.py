@@ -118,3 +118,49 @@ def test_a_goal_inside_an_obstacle_is_refused_with_the_counts(hinge):
     assert found, str(e)
     solutions, outside, colliding = map(int, found.groups())
     assert solutions == outside + colliding > 0
+
+
+def test_iterating_rows_alone_gives_the_full_batch_solution(hinge):
+    # _solve evaluates a trial step only at the rows still iterating.  The same iteration with
+    # every row evaluated at every step (as before) must give the same roots to the last bit:
+    # rows are evaluated independently, and the others' values were discarded.
+    from planner.search import pep_spatial as ps
+    sc, sm, com, allowed = hinge
+    checker = SpatialChecker(sc.robot, sc.obstacles, sc.margin, allowed)
+    fn = ps._residual_function(sm.model, sc.goal, com)
+    rng = np.random.default_rng(3)
+    att = np.repeat(sample_attitudes(sc.start.sat_quat, sc.goal.satellite_max_tilt, 3, rng), 7, axis=0)
+    q0 = rng.uniform(checker.lower, checker.upper, (len(att), sm.model.n))
+
+    def full_batch(q):
+        batch = fn.map(len(q))
+
+        def evaluate(qs):
+            r, J = batch(att.T, qs.T)
+            return np.asarray(r).T, np.asarray(J).reshape(12, len(q), -1).transpose(1, 0, 2)
+
+        r, J = evaluate(q)
+        norm, lam = np.linalg.norm(r, axis=1), np.full(len(q), 1e-3)
+        for _ in range(ps.MAX_ITERATIONS):
+            active = (norm >= ps.TOLERANCE) & (lam < 1e8)
+            if not active.any():
+                break
+            Jt = np.swapaxes(J, 1, 2)
+            A = Jt @ J + (lam * (1 + np.sum(J * J, axis=(1, 2))))[:, None, None] * np.eye(J.shape[2])
+            dq = -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
+            dq *= np.minimum(1.0, ps.MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
+            trial = np.where(active[:, None], q + dq, q)
+            r_t, J_t = evaluate(trial)
+            n_t = np.linalg.norm(r_t, axis=1)
+            better = active & (n_t < norm)
+            q = np.where(better[:, None], trial, q)
+            r, J, norm = (np.where(better[:, None], r_t, r), np.where(better[:, None, None], J_t, J),
+                          np.where(better, n_t, norm))
+            lam = np.where(better, np.maximum(lam * 0.1, 1e-16), np.where(active, lam * 10.0, lam))
+        return q, norm
+
+    q_ref, n_ref = full_batch(q0)
+    q, norm = ps._solve(fn, att, q0)
+    assert (n_ref < ps.TOLERANCE).sum() >= 3 and (n_ref >= ps.TOLERANCE).any()   # both kinds of rows
+    np.testing.assert_array_equal(q, q_ref)
+    np.testing.assert_array_equal(norm, n_ref)
