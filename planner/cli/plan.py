@@ -96,7 +96,7 @@ def spatial_summary_lines(report) -> list[str]:
         f"  raw tip error   {errors(r)}" + ("  within tolerance" if report.raw_within_tolerance else ""),
         f"  final tip error {errors(f)}",
         f"  collision-free {report.collision_free}, min clearance {report.min_clearance_m:.4f} m, "
-        f"largest torque {report.max_torque_fraction:.3f} x the limit",
+        f"largest torque {report.max_torque_fraction:.3g} x the limit",
         f"  PEPs and search {report.search_time_s:.2f} s ({report.us_per_iteration:.0f} us/iteration), "
         f"post-processing {report.postprocess_time_s:.2f} s, verification {report.verify_time_s:.2f} s",
     ]

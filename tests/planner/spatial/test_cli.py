@@ -78,4 +78,7 @@ def test_a_spatial_plan_writes_its_folder(tmp_path, capsys, monkeypatch):
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert (code == 0) == (report["status"] == "proper")
     assert "final tip error" in out and "full (6+n) check" in out
+    # A slow free-floating motion uses a small part of the torque limits: three significant digits,
+    # not three decimals (which printed 0.000).
+    assert f"largest torque {report['max_torque_fraction']:.3g} x the limit" in out
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.json", "trajectory.csv"]
