@@ -1,7 +1,7 @@
 """Generator and build settings (imported without SymPy or CasADi): the generator's are part of the
 cache key; the machine flags (NATIVE_FLAGS, LIBRARY_FLAGS) only of the build stamp."""
 
-GENERATOR_VERSION = "14"
+GENERATOR_VERSION = "15"
 # Every translation unit; the optimisation level per unit below.  -fopenmp-simd honours the lane
 # unit's `#pragma omp simd` loops (and nothing else: no OpenMP runtime, no threads).
 CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")

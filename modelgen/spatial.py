@@ -120,6 +120,8 @@ FUNCTION_DOCS = {
     "extend_pvm": "PVM extension toward seed (quaternion, q); gains = (G1, Gu, dt, direction, vmax, inertia "
                   "scaling 0/1): saturated torque, then propagate (S x (7+2n), u)",
     "attitude_increment": "δ with ε(q1) = ε(q0) ⊗ δ along the straight joint path q0 -> q1 (quaternion, 4)",
+    "pep_residual": "the PEP search's residual at a goal tip pose: tip position error and R(tip) - R(goal) "
+                    "(12), and its Jacobian in q (12 x n)",
 }
 
 
@@ -151,6 +153,20 @@ def full_forward_dynamics_function(robot: SpatialRobot) -> ca.Function:
     accel, _, _ = _full_accelerations(robot, Q, dQ, u, acc)
     return ca.Function(f"{robot.c_name}_full_forward_dynamics", [Q, dQ, u, acc], [ca.cse(ca.densify(accel))],
                        ["Q", "dQ", "u", "acc"], ["ddQ"])
+
+
+def _pep_residual(name: str, tip_pose: ca.Function, e, q, com) -> ca.Function:
+    """The residual of the PEP search (planner/search/pep_spatial.py) and its exact Jacobian in q:
+    the tip position error and the rotation error R(tip) − R(goal), 9 entries, zero only at the
+    goal attitude (a 3-entry vee form also vanishes at half turns).  Built on the generated
+    tip_pose, called, as the search built it with CasADi until generator 14 with the goal and the
+    CoM folded in as constants: it computes the same doubles."""
+    goal_position, goal_quat = ca.SX.sym("goal_position", 3), ca.SX.sym("goal_quat", 4)
+    pose = tip_pose(e, q, com)
+    res = ca.vertcat(pose[:3] - goal_position, ca.vec(quat_matrix(pose[3:]) - quat_matrix(goal_quat)))
+    return ca.Function(f"{name}_pep_residual", [e, q, com, goal_position, goal_quat],
+                       [res, ca.densify(ca.jacobian(res, q))],
+                       ["sat_quat", "q", "com", "goal_position", "goal_quat"], ["r", "J"])
 
 
 def build_spatial_functions(robot: SpatialRobot) -> list[ca.Function]:
@@ -303,7 +319,7 @@ def build_spatial_functions(robot: SpatialRobot) -> list[ca.Function]:
     for kind, (ins, in_names, outs, out_names) in specs.items():
         outs = [ca.cse(d(o)) for o in outs]
         funcs.append(ca.Function(f"{name}_{kind}", ins, outs, in_names, out_names))
-    funcs += [propagate, extend, increment]
+    funcs += [propagate, extend, increment, _pep_residual(name, funcs[list(specs).index("tip_pose")], e, q, com)]
     assert [f.name()[len(name) + 1:] for f in funcs] == list(FUNCTION_DOCS)
     return funcs
 

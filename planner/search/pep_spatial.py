@@ -6,7 +6,7 @@ redundant arm) runs from random starts within the joint limits, all attitudes an
 batch; a redundant arm's different starts land on different points of its self-motion, so each
 attitude contributes several PEPs.  The residual is the tip position error and the rotation
 error R − R_g (9 entries: zero only at the goal attitude, where the 3-entry vee form vanishes
-at half turns as well), its Jacobian exact (CasADi, from the model's serialised ``tip_pose``);
+at half turns as well), its Jacobian exact (the model's generated ``pep_residual``);
 a root is kept if its geodesic angle to the goal is below tolerance too, it is within the limits
 and it is valid.
 
@@ -72,50 +72,15 @@ def sample_attitudes(center, max_tilt: float, count: int, rng: np.random.Generat
     return out
 
 
-def _rotation(q):
-    import casadi as ca  # only when PEPs are searched (import planner.api stays light)
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return ca.vertcat(ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-                      ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-                      ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-
-
-def _residual_function(model, goal, com):
-    """(attitude, q) -> (residual (12,), its Jacobian in q (12, n))."""
-    import casadi as ca
-    n = model.n
-    e, q = ca.SX.sym("e", 4), ca.SX.sym("q", n)
-    pose = model.casadi("tip_pose")(e, q, ca.DM(com))
-    rg = _rotation(ca.DM(goal.tip_quat))
-    res = ca.vertcat(pose[:3] - ca.DM(goal.tip_position), ca.vec(_rotation(pose[3:]) - rg))
-    return ca.Function("pep_residual", [e, q], [res, ca.jacobian(res, q)])
-
-
-class _Rows:
-    """The residual and its Jacobian at chosen rows of a batch.  CasADi's serial map evaluates each
-    row on its own, so a row gets the same values whatever else is evaluated with it; the maps
-    are the whole batch's and power-of-two sizes below it (padded with a repeated row), so that
-    few are built."""
-
-    def __init__(self, fn, batch: int):
-        self.fn, self.batch, self._maps = fn, batch, {}
-
-    def __call__(self, att, q):
-        k = len(q)
-        size = min(1 << (k - 1).bit_length(), self.batch)
-        if size not in self._maps:
-            self._maps[size] = self.fn.map(size)
-        pad = np.r_[np.arange(k), np.zeros(size - k, dtype=int)]
-        r, J = self._maps[size](att[pad].T, q[pad].T)
-        return r.full().T[:k], J.full().reshape(12, size, -1).transpose(1, 0, 2)[:k]
-
-
-def _solve(fn, att, q):
-    """Batched Levenberg-Marquardt on q from every start (attitudes fixed).  A trial step is
+def _solve(residual, att, q):
+    """Batched Levenberg-Marquardt on q from every start (attitudes fixed); ``residual(att, q)``
+    gives the residuals (N, 12) and their Jacobians (N, 12, n) of a batch.  A trial step is
     evaluated at the rows still iterating only: the others keep their values."""
     N = len(q)
-    evaluate = _Rows(fn, N)
-    r, J = evaluate(att, q)
+    r, J = residual(att, q)
+    # Kept in the layouts of CasADi's batched results, which the search used until generator 14:
+    # the sums below (a row's norm, J^T J) then run in the same order and give the same roots.
+    r, J = np.asfortranarray(r), np.ascontiguousarray(J.transpose(1, 0, 2)).transpose(1, 0, 2)
     norm, lam = np.linalg.norm(r, axis=1), np.full(N, 1e-3)
     for _ in range(MAX_ITERATIONS):
         active = (norm >= TOLERANCE) & (lam < 1e8)
@@ -127,8 +92,8 @@ def _solve(fn, att, q):
         dq *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
         trial = np.where(active[:, None], q + dq, q)
         rows = np.flatnonzero(active)
-        r_t, J_t = r.copy(order="K"), J.copy(order="K")     # the evaluation's layout: the sums' order
-        r_t[rows], J_t[rows] = evaluate(att[rows], trial[rows])
+        r_t, J_t = r.copy(order="K"), J.copy(order="K")
+        r_t[rows], J_t[rows] = residual(att[rows], trial[rows])
         n_t = np.linalg.norm(r_t, axis=1)
         better = active & (n_t < norm)
         q = np.where(better[:, None], trial, q)
@@ -136,6 +101,13 @@ def _solve(fn, att, q):
             np.where(better, n_t, norm)
         lam = np.where(better, np.maximum(lam * 0.1, 1e-16), np.where(active, lam * 10.0, lam))
     return q, norm
+
+
+def _residual(model, goal, com):
+    """(att, q) -> the model's pep_residual at the goal pose: (N, 12) and (N, 12, n)."""
+    fn = model.fn["pep_residual"]
+    position, quat = np.asarray(goal.tip_position, float), np.asarray(goal.tip_quat, float)
+    return lambda att, q: fn.batch(np.ascontiguousarray(att), np.ascontiguousarray(q), com, position, quat)
 
 
 def find_spatial_peps(model, scenario, checker: SpatialChecker, com, *, attitudes: int = SPATIAL_PEP_ATTITUDES,
@@ -149,7 +121,7 @@ def find_spatial_peps(model, scenario, checker: SpatialChecker, com, *, attitude
     rng = np.random.default_rng(s.seed if seed is None else seed)
     sampled = np.repeat(sample_attitudes(scenario.start.sat_quat, goal.satellite_max_tilt, attitudes, rng), starts,
                         axis=0)
-    residual = _residual_function(model, goal, com)
+    residual = _residual(model, goal, com)
     q, norm = _solve(residual, sampled, rng.uniform(checker.lower, checker.upper, (attitudes * starts, n)))
     found, used_consistent = _roots(model, scenario, checker, com, sampled, q, norm), False
     if consistent:

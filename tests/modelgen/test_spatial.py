@@ -2,9 +2,10 @@
 not compiled): the function list and settings, the CoM reconstruction shared by sat_position,
 system_com and full_com, one tip pose from three outputs (the quaternion chain and the frame
 rotations), the node layout (the ω entries ignored and filled in), attitude_increment's identity
-and reversal, the PVM extension at rest at its seed, and full_forward_dynamics_function in a
-uniform field.  The compiled functions are tested against Pinocchio, SciPy and finite differences
-in test_spatial_dynamics.py and test_spatial_pinocchio.py."""
+and reversal, the PVM extension at rest at its seed, full_forward_dynamics_function in a uniform
+field, and the PEP residual against tip_pose and finite differences.  The compiled functions are
+tested against Pinocchio, SciPy and finite differences in test_spatial_dynamics.py and
+test_spatial_pinocchio.py."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -136,3 +137,27 @@ def test_full_dynamics_function_in_a_uniform_field_moves_everything_alike(ur5):
     g = np.array([0.3, -0.8, 0.5])
     ddq = call(f, np.r_[1.0, 2.0, 3.0, e, q], np.zeros(6 + robot.n), np.zeros(robot.n), g).ravel()
     np.testing.assert_allclose(ddq, np.r_[matrix(e).T @ g, np.zeros(3 + robot.n)], atol=1e-12)
+
+
+def test_pep_residual_is_the_tip_pose_error_and_its_jacobian(ur5):
+    robot, _, fn = ur5
+    e, q, _, com = state(robot, 7)
+    goal_quat = np.random.default_rng(8).normal(size=4)
+    goal_quat /= np.linalg.norm(goal_quat)
+    goal_position = np.array([0.3, -0.2, 0.5])
+    r, J = call(fn["pep_residual"], e, q, com, goal_position, goal_quat)
+    tip = call(fn["tip_pose"], e, q, com).ravel()
+    # The position error, then R(tip) - R(goal) column by column (CasADi's vec).
+    expect = np.r_[tip[:3] - goal_position, (matrix(tip[3:]) - matrix(goal_quat)).ravel(order="F")]
+    np.testing.assert_allclose(r.ravel(), expect, atol=1e-14)
+    assert J.shape == (12, robot.n)
+    h = 1e-6
+    for k in range(robot.n):
+        dq = np.zeros(robot.n)
+        dq[k] = h
+        up, _ = call(fn["pep_residual"], e, q + dq, com, goal_position, goal_quat)
+        down, _ = call(fn["pep_residual"], e, q - dq, com, goal_position, goal_quat)
+        np.testing.assert_allclose(J[:, k], (up - down).ravel() / (2 * h), atol=1e-8)
+    # Zero at the tip's own pose.
+    r0, _ = call(fn["pep_residual"], e, q, com, tip[:3], tip[3:])
+    np.testing.assert_allclose(r0.ravel(), 0.0, atol=1e-14)

@@ -2,7 +2,8 @@
 (θ − sin θ)/(T − sin T), isotropic axes, composed with the centre), and on spatial-hinge's Panda with few starts:
 the PEP nodes' layout and counts, and the two refusals (goal out of reach; every solution outside the limits or
 in collision) naming the key, the reason and the counts; by default the roots are attitude-consistent
-(the attitude a straight joint path from the start reaches)."""
+(the attitude a straight joint path from the start reaches); the generated residual and the iteration give
+the doubles of the CasADi residual and full-batch iteration the search used until generator 14."""
 from __future__ import annotations
 
 import dataclasses
@@ -120,26 +121,55 @@ def test_a_goal_inside_an_obstacle_is_refused_with_the_counts(hinge):
     assert solutions == outside + colliding > 0
 
 
-def test_iterating_rows_alone_gives_the_full_batch_solution(hinge):
-    # _solve evaluates a trial step only at the rows still iterating.  The same iteration with
-    # every row evaluated at every step (as before) must give the same roots to the last bit:
-    # rows are evaluated independently, and the others' values were discarded.
-    from planner.search import pep_spatial as ps
+def _casadi_residual(model, goal, com):
+    """The PEP residual as the search built it with CasADi until generator 14 (the goal and the
+    CoM folded in as constants, evaluated by CasADi's virtual machine)."""
+    import casadi as ca
+
+    from modelgen.spatial_math import quat_matrix
+    e, q = ca.SX.sym("e", 4), ca.SX.sym("q", model.n)
+    pose = model.casadi("tip_pose")(e, q, ca.DM(com))
+    rotation_error = quat_matrix(pose[3:]) - quat_matrix(ca.DM(goal.tip_quat))
+    res = ca.vertcat(pose[:3] - ca.DM(goal.tip_position), ca.vec(rotation_error))
+    fn = ca.Function("pep_residual", [e, q], [res, ca.jacobian(res, q)])
+
+    def evaluate(att, qs):
+        r, J = fn.map(len(qs))(att.T, qs.T)
+        return np.asarray(r).T, np.asarray(J).reshape(12, len(qs), -1).transpose(1, 0, 2)
+    return evaluate
+
+
+def _starts(hinge, count, seed):
     sc, sm, com, allowed = hinge
     checker = SpatialChecker(sc.robot, sc.obstacles, sc.margin, allowed)
-    fn = ps._residual_function(sm.model, sc.goal, com)
-    rng = np.random.default_rng(3)
-    att = np.repeat(sample_attitudes(sc.start.sat_quat, sc.goal.satellite_max_tilt, 3, rng), 7, axis=0)
-    q0 = rng.uniform(checker.lower, checker.upper, (len(att), sm.model.n))
+    rng = np.random.default_rng(seed)
+    att = np.repeat(sample_attitudes(sc.start.sat_quat, sc.goal.satellite_max_tilt, count, rng), 7, axis=0)
+    return att, rng.uniform(checker.lower, checker.upper, (len(att), sm.model.n))
+
+
+def test_the_generated_residual_is_the_casadi_one_to_the_last_bit(hinge):
+    from planner.search import pep_spatial as ps
+    sc, sm, com, _ = hinge
+    att, q = _starts(hinge, 40, 11)
+    q = np.r_[q, q + 1e-3]
+    att = np.r_[att, att]
+    r, J = ps._residual(sm.model, sc.goal, com)(att, q)
+    r_ref, J_ref = _casadi_residual(sm.model, sc.goal, com)(att, q)
+    assert r.shape == (len(q), 12) and J.shape == (len(q), 12, sm.model.n)
+    np.testing.assert_array_equal(r, r_ref)
+    np.testing.assert_array_equal(J, J_ref)
+
+
+def test_the_roots_are_those_of_the_full_batch_casadi_iteration(hinge):
+    # Until generator 14 the search evaluated every row at every step, through CasADi.  It now
+    # evaluates the rows still iterating, in compiled code: the same roots to the last bit.
+    from planner.search import pep_spatial as ps
+    sc, sm, com, _ = hinge
+    att, q0 = _starts(hinge, 3, 3)
+    evaluate = _casadi_residual(sm.model, sc.goal, com)
 
     def full_batch(q):
-        batch = fn.map(len(q))
-
-        def evaluate(qs):
-            r, J = batch(att.T, qs.T)
-            return np.asarray(r).T, np.asarray(J).reshape(12, len(q), -1).transpose(1, 0, 2)
-
-        r, J = evaluate(q)
+        r, J = evaluate(att, q)
         norm, lam = np.linalg.norm(r, axis=1), np.full(len(q), 1e-3)
         for _ in range(ps.MAX_ITERATIONS):
             active = (norm >= ps.TOLERANCE) & (lam < 1e8)
@@ -150,7 +180,7 @@ def test_iterating_rows_alone_gives_the_full_batch_solution(hinge):
             dq = -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
             dq *= np.minimum(1.0, ps.MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
             trial = np.where(active[:, None], q + dq, q)
-            r_t, J_t = evaluate(trial)
+            r_t, J_t = evaluate(att, trial)
             n_t = np.linalg.norm(r_t, axis=1)
             better = active & (n_t < norm)
             q = np.where(better[:, None], trial, q)
@@ -160,7 +190,7 @@ def test_iterating_rows_alone_gives_the_full_batch_solution(hinge):
         return q, norm
 
     q_ref, n_ref = full_batch(q0)
-    q, norm = ps._solve(fn, att, q0)
+    q, norm = ps._solve(ps._residual(sm.model, sc.goal, com), att, q0)
     assert (n_ref < ps.TOLERANCE).sum() >= 3 and (n_ref >= ps.TOLERANCE).any()   # both kinds of rows
     np.testing.assert_array_equal(q, q_ref)
     np.testing.assert_array_equal(norm, n_ref)
