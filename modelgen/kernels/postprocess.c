@@ -18,6 +18,7 @@
 
 #include "model_config.h"
 #include "kernels.h"
+#include "numpy_sum.h"
 
 #define NJ SR_NJ
 #define NC (NJ + 1)                 /* configuration (Θ, θ) */
@@ -61,30 +62,6 @@ SR_EXPORT void SR_FN(postprocess_struct_sizes)(long long* sizes) {
   sizes[0] = (long long)sizeof(pp_checker);
   sizes[1] = (long long)sizeof(pp_shortcut);
   sizes[2] = (long long)sizeof(pp_certificate);
-}
-
-/* NumPy's pairwise summation (numpy/_core/src/umath/loops_utils.h.src), of n numbers a[k * stride]. */
-static double pp_sum(const double* a, long long n, long long stride) {
-  if (n < 8) {
-    double res = 0.0;
-    long long i;
-    for (i = 0; i < n; ++i) res += a[i * stride];
-    return res;
-  } else if (n <= 128) {
-    double r[8], res;
-    long long i;
-    int k;
-    for (k = 0; k < 8; ++k) r[k] = a[k * stride];
-    for (i = 8; i < n - (n % 8); i += 8)
-      for (k = 0; k < 8; ++k) r[k] += a[(i + k) * stride];
-    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-    for (; i < n; ++i) res += a[i * stride];
-    return res;
-  } else {
-    long long n2 = n / 2;
-    n2 -= n2 % 8;
-    return pp_sum(a, n2, stride) + pp_sum(a + n2 * stride, n - n2, stride);
-  }
 }
 
 /* ||b - a|| as np.linalg.norm of the difference row. */

@@ -11,8 +11,9 @@ import numpy as np
 from ..path.smooth import cosine_resample, round_corners, shortcut
 from .context import SpatialContext, SpatialTipErrors
 from .quaternion import quat_cumprod, quat_mul
+from .shortcut_kernel import SpatialShortcutLimits, shortcut_spatial_compiled
 
-__all__ = ["SpatialSmoothedPath", "smooth_spatial"]
+__all__ = ["SpatialSmoothedPath", "smooth_spatial", "shortcut_reference"]
 
 
 @dataclass(frozen=True)
@@ -33,18 +34,42 @@ def _resample(ctx: SpatialContext, q: np.ndarray, n_points: int, doublings: int 
     return points
 
 
+def _limits(ctx: SpatialContext, errors: SpatialTipErrors) -> SpatialShortcutLimits:
+    """A move never pushes the final tip error past the tolerances (nor more than a tenth of them
+    beyond the unsmoothed error ``errors``) nor the tilt past its bound."""
+    goal = ctx.goal
+    pos = errors.tip_position_error_m
+    ang = errors.tip_angle_error_rad
+    return SpatialShortcutLimits(
+        goal_position=tuple(goal.tip_position), goal_quat=tuple(goal.tip_quat), e0=tuple(ctx.e0),
+        position_limit=max(pos, min(goal.position_tolerance, pos + goal.position_tolerance / 10)),
+        angle_limit=max(ang, min(goal.angle_tolerance, ang + goal.angle_tolerance / 10)),
+        tilt_limit=max(errors.satellite_tilt_rad, goal.satellite_max_tilt))
+
+
+def _window(ctx: SpatialContext, points: np.ndarray) -> tuple[int, int]:
+    """The shortcut's window and stride: the settings' window in points of the resampled path."""
+    s = ctx.settings
+    dense = max(1, len(points) // s.smooth_points)
+    return s.smooth_window * dense, dense
+
+
 def _shortcut(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:
-    """Shortcutting at the smoothing margin that never pushes the final tip error past the
-    tolerances (nor more than a tenth of them beyond the unsmoothed error) nor the tilt past its
-    bound: a move changes the attitude, so the final tip pose, too."""
-    goal, increment = ctx.goal, ctx.model.fn["attitude_increment"]
+    """Shortcutting at the smoothing margin (:func:`shortcut_reference`) in one compiled call."""
+    e = ctx.attitudes(points)
+    window, stride = _window(ctx, points)
+    return shortcut_spatial_compiled(ctx.model, ctx.smoothing_checker, ctx.com, ctx.resolution, points, e,
+                                     _limits(ctx, ctx.tip_errors(e[-1], points[-1])), window,
+                                     ctx.settings.smooth_sweeps, stride)
+
+
+def shortcut_reference(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:
+    """Shortcutting at the smoothing margin that keeps the final tip and the tilt within
+    :func:`_limits`: a move changes the attitude, so the final tip pose, too.  The statement the
+    compiled shortcut (``modelgen/kernels/shortcut3d.c``) is tested against."""
+    increment = ctx.model.fn["attitude_increment"]
     state = {"e": ctx.attitudes(points)}
-    err0 = ctx.tip_errors(state["e"][-1], points[-1])
-    pos_limit = max(err0.tip_position_error_m,
-                    min(goal.position_tolerance, err0.tip_position_error_m + goal.position_tolerance / 10))
-    ang_limit = max(err0.tip_angle_error_rad,
-                    min(goal.angle_tolerance, err0.tip_angle_error_rad + goal.angle_tolerance / 10))
-    tilt_limit = max(err0.satellite_tilt_rad, goal.satellite_max_tilt)
+    limits = _limits(ctx, ctx.tip_errors(state["e"][-1], points[-1]))
 
     def acceptable(candidate, i, j):
         # Only segments i..j moved; every later attitude turns by the same rotation, on the left
@@ -56,8 +81,8 @@ def _shortcut(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]
         tail = quat_mul(turn, state["e"][j + 1:])
         e[j + 1:] = tail / np.linalg.norm(tail, axis=-1, keepdims=True)     # no drift over many moves
         err = ctx.tip_errors(e[-1], candidate[-1])
-        if (err.tip_position_error_m > pos_limit or err.tip_angle_error_rad > ang_limit
-                or err.satellite_tilt_rad > tilt_limit):
+        if (err.tip_position_error_m > limits.position_limit or err.tip_angle_error_rad > limits.angle_limit
+                or err.satellite_tilt_rad > limits.tilt_limit):
             return False
         configs = np.column_stack([e, candidate])
         for a, b in ((i, j + 1), (j, len(e))):
@@ -66,9 +91,8 @@ def _shortcut(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]
         state["e"] = e
         return True
 
-    s = ctx.settings
-    dense = max(1, len(points) // s.smooth_points)
-    return shortcut(points, s.smooth_window * dense, s.smooth_sweeps, acceptable, stride=dense)
+    window, stride = _window(ctx, points)
+    return shortcut(points, window, ctx.settings.smooth_sweeps, acceptable, stride=stride)
 
 
 def round_spatial_corners(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:

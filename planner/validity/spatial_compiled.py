@@ -39,6 +39,12 @@ class CompiledSpatialChecker:
         self._sat = _box_rows(reference.sat_boxes)
         self._pairs = np.ascontiguousarray(np.reshape(reference.pairs, (-1, 2)), dtype=np.int64)
 
+    def kernel_arrays(self) -> dict:
+        """The arrays the kernel reads (limits, radii, obstacle boxes and spheres, satellite boxes,
+        checked pairs), for other kernels that check configurations with it (shortcut3d.c)."""
+        return {"limits": self._limits, "radius": self._radius, "boxes": self._boxes, "spheres": self._spheres,
+                "sat_boxes": self._sat, "pairs": self._pairs}
+
     def valid_configs(self, configs: np.ndarray, com) -> np.ndarray:
         """(N,) bool of configuration rows (ε, q), shape (N, 4 + n), system CoM ``com``."""
         cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, 4 + self.n)

@@ -67,7 +67,8 @@ def test_shortcut_attitudes_match_a_full_integration(ctx, peps):
             seen.append(configs.copy())
             return original(configs, checker)
     spy = Spy()
-    points, moves = smooth._shortcut(spy, q)
+    # The Python statement (the compiled shortcut makes its moves: test_shortcut_kernel.py).
+    points, moves = smooth.shortcut_reference(spy, q)
     assert seen, "no move was tried"
     final = ctx.attitudes(points)
     assert np.abs(np.linalg.norm(final, axis=1) - 1).max() < 1e-12

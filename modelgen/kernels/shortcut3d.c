@@ -1,0 +1,265 @@
+/* The shortcutting of a spatial robot's joint path, all sweeps in one call (docs/design.md,
+   "Spatial smoothing").  The Python statement of the same loop is planner/path/smooth.py's
+   shortcut with the acceptance test of planner/spatial/smooth.py (shortcut_reference), the
+   reference it is tested against; this makes the same decisions on the same numbers:
+   - quaternion products, normalisations and the attitude prefix scan are
+     planner/spatial/quaternion.py's, operation for operation, and every sum (a norm, a window's
+     length, a dot product) is NumPy's pairwise sum in its order (numpy_sum.h), so the moved
+     points and the attitudes are the same to the last bit;
+   - a stretch is checked as SpatialContext.valid_path checks it: its first configuration, then
+     m interpolations j / m (j = 1..m) of each segment, m the stretch's largest joint step or
+     attitude angle over the resolution, rounded up, within [1, 64];
+   - the angles (geodesic, 2 atan2(|v|, |w|)) are computed with libm's atan2, NumPy's arctan2 may
+     use its own vector routines: a decision could depend on that only at an exact tie of an
+     angle with its limit or of a step count with an integer.
+
+   Hand-written, compiled beside each spatial robot's generated code: model_config.h (generated)
+   names the robot's functions and sizes (SR_FN, SR_SZ, SR_NJ). */
+#include <math.h>
+#include <string.h>
+
+#include "model_config.h"
+#include "kernels.h"
+#include "numpy_sum.h"
+
+#define NJ SR_NJ
+#define NC (4 + NJ)                 /* configuration (ε, q) */
+#define S3_MAXSUB 64                /* most interpolations of a segment (SpatialContext._steps) */
+
+#define S3_W SR_MAX(SR_SZ(attitude_increment, W), SR_SZ(tip_pose, W))
+#define S3_IW SR_MAX(SR_SZ(attitude_increment, IW), SR_SZ(tip_pose, IW))
+#define S3_ARG SR_MAX(SR_MAX(SR_SZ(attitude_increment, ARG), SR_SZ(tip_pose, ARG)), 3)
+#define S3_RES SR_MAX(SR_MAX(SR_SZ(attitude_increment, RES), SR_SZ(tip_pose, RES)), 1)
+
+typedef struct {                    /* mirrored by planner/spatial/shortcut_kernel.py (size checked) */
+  const double* com;                /* 3: the system CoM */
+  const double* limits;             /* the arguments of valid_spatial (collision3d.c) */
+  const double* radius;
+  const double* boxes;
+  long long n_box;
+  const double* spheres;
+  long long n_sph;
+  const double* sat_boxes;
+  long long n_sat;
+  const long long* pairs;
+  long long n_pairs;
+  double margin;
+  double resolution;                /* rad: the largest joint step or attitude angle between checks */
+} s3_checker;
+
+typedef struct {                    /* mirrored by planner/spatial/shortcut_kernel.py (size checked) */
+  double goal_position[3], goal_quat[4], e0[4];
+  double position_limit, angle_limit, tilt_limit;
+  long long window, sweeps, stride;
+} s3_shortcut;
+
+SR_EXPORT void SR_FN(shortcut3d_struct_sizes)(long long* sizes) {
+  sizes[0] = (long long)sizeof(s3_checker);
+  sizes[1] = (long long)sizeof(s3_shortcut);
+}
+
+/* quat_mul: the Hamilton product a ⊗ b, each component summed left to right as NumPy does. */
+static void s3_mul(const double* a, const double* b, double* out) {
+  double w1 = a[0], x1 = a[1], y1 = a[2], z1 = a[3], w2 = b[0], x2 = b[1], y2 = b[2], z2 = b[3];
+  out[0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2;
+  out[1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2;
+  out[2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2;
+  out[3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2;
+}
+
+/* v / np.linalg.norm(v) of a quaternion, in place. */
+static void s3_normalise(double* v) {
+  double sq[4], n;
+  int k;
+  for (k = 0; k < 4; ++k) sq[k] = v[k] * v[k];
+  n = sqrt(pp_sum(sq, 4, 1));
+  for (k = 0; k < 4; ++k) v[k] = v[k] / n;
+}
+
+/* quat_angle: the geodesic angle between attitudes a and b. */
+static double s3_angle(const double* a, const double* b) {
+  double conj[4] = {a[0], -a[1], -a[2], -a[3]}, rel[4], sq[3];
+  int k;
+  s3_mul(conj, b, rel);
+  for (k = 0; k < 3; ++k) sq[k] = rel[1 + k] * rel[1 + k];
+  return 2.0 * atan2(sqrt(pp_sum(sq, 3, 1)), fabs(rel[0]));
+}
+
+static int s3_valid(const s3_checker* C, const double* cfg) {
+  double ok;
+  if (SR_FN(valid_spatial)(1, cfg, C->com, C->limits, C->radius, C->boxes, C->n_box, C->spheres, C->n_sph,
+                           C->sat_boxes, C->n_sat, C->pairs, C->n_pairs, C->margin, &ok)) return -1;
+  return ok > 0.5;
+}
+
+/* The stretch of rows a..b-1 of the path (attitudes e, joints q), as SpatialContext.valid_path:
+   its first configuration, then each segment's interpolations at the stretch's subdivision
+   (slerp_steps for the attitude: normalised linear interpolation, b's sign flipped onto a's
+   hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is NaN (NumPy would
+   not convert the subdivision to an integer either). */
+static int s3_valid_path(const s3_checker* C, const double* e, const double* q, long long a, long long b) {
+  double cfg[NC], largest = 0.0, m_real;
+  long long k;
+  int m, j, c, ok;
+  memcpy(cfg, e + a * 4, 4 * sizeof(double));
+  memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
+  if ((ok = s3_valid(C, cfg)) != 1 || b - a < 2) return ok;
+  for (k = a; k + 1 < b; ++k) {
+    double step = s3_angle(e + k * 4, e + (k + 1) * 4), joint = 0.0;
+    for (c = 0; c < NJ; ++c) {
+      double v = fabs(q[(k + 1) * NJ + c] - q[k * NJ + c]);
+      joint = v > joint || v != v ? v : joint;               /* NumPy's max: NaN wins */
+    }
+    step = joint > step || joint != joint ? joint : step;    /* np.maximum */
+    largest = step > largest || step != step ? step : largest;
+  }
+  m_real = ceil(largest / C->resolution);
+  if (m_real != m_real) return -2;
+  m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
+  for (k = a; k + 1 < b; ++k) {
+    const double *ea = e + k * 4, *qa = q + k * NJ, *qb = q + (k + 1) * NJ;
+    double eb[4], prod[4];
+    for (c = 0; c < 4; ++c) prod[c] = ea[c] * e[(k + 1) * 4 + c];
+    for (c = 0; c < 4; ++c) eb[c] = pp_sum(prod, 4, 1) < 0 ? -e[(k + 1) * 4 + c] : e[(k + 1) * 4 + c];
+    for (j = 1; j <= m; ++j) {
+      double t = (double)j / m;
+      for (c = 0; c < 4; ++c) cfg[c] = ea[c] + t * (eb[c] - ea[c]);
+      s3_normalise(cfg);
+      for (c = 0; c < NJ; ++c) cfg[4 + c] = qa[c] + t * (qb[c] - qa[c]);
+      if ((ok = s3_valid(C, cfg)) != 1) return ok;
+    }
+  }
+  return 1;
+}
+
+/* The tip's errors at (ε, q) against the goal, as SpatialContext.tip_errors: position, angle, and
+   the satellite's tilt from the start attitude. */
+static int s3_tip_errors(const s3_checker* C, const s3_shortcut* S, const double* e, const double* q,
+                         double* pos, double* ang, double* tilt) {
+  casadi_real w[S3_W], tip[7];
+  casadi_int iw[S3_IW];
+  const casadi_real* arg[S3_ARG];
+  casadi_real* res[S3_RES];
+  double sq[3];
+  int k;
+  for (k = 0; k < S3_ARG; ++k) arg[k] = 0;
+  for (k = 0; k < S3_RES; ++k) res[k] = 0;
+  arg[0] = e; arg[1] = q; arg[2] = C->com; res[0] = tip;
+  if (SR_FN(tip_pose)(arg, res, iw, w, 0)) return 1;
+  for (k = 0; k < 3; ++k) { double d = tip[k] - S->goal_position[k]; sq[k] = d * d; }
+  *pos = sqrt(pp_sum(sq, 3, 1));
+  *ang = s3_angle(tip + 3, S->goal_quat);
+  *tilt = s3_angle(e, S->e0);
+  return 0;
+}
+
+/* quat_cumprod(start, inc (count x 4)) into out (count + 1 rows): the Hillis-Steele prefix scan of
+   the increments (in place in inc), each row of start ⊗ (1, scan) normalised. */
+static void s3_cumprod(const double* start, double* inc, long long count, double* out) {
+  static const double one[4] = {1.0, 0.0, 0.0, 0.0};
+  long long d, k;
+  for (d = 1; d < count; d *= 2)
+    for (k = count - 1; k >= d; --k) {          /* downwards: inc[k - d] is still the last step's */
+      double p[4];
+      s3_mul(inc + (k - d) * 4, inc + k * 4, p);
+      memcpy(inc + k * 4, p, sizeof p);
+    }
+  s3_mul(start, one, out);
+  s3_normalise(out);
+  for (k = 0; k < count; ++k) {
+    s3_mul(start, inc + k * 4, out + (k + 1) * 4);
+    s3_normalise(out + (k + 1) * 4);
+  }
+}
+
+/* The acceptance test of a move of rows i+1..j-1 of cand (planner/spatial/smooth.py): the
+   window's attitudes integrated from e[i], every later one turned by the same rotation on the
+   left, the final tip errors and tilt within their limits, then the moved stretch i..j and the
+   turned rest j..K-1 valid.  e_new (K x 4) receives the candidate's attitudes; inc (window x 4) is
+   scratch.  1 accepted, 0 not, -1 a generated function failed, -2 a step was NaN. */
+static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K, const double* cand,
+                         const double* e, double* e_new, double* inc, long long i, long long j) {
+  casadi_real w[S3_W];
+  casadi_int iw[S3_IW];
+  const casadi_real* arg[S3_ARG];
+  casadi_real* res[S3_RES];
+  double turn[4], conj[4], pos, ang, tilt;
+  long long k;
+  int ok;
+  for (k = 0; k < S3_ARG; ++k) arg[k] = 0;
+  for (k = 0; k < S3_RES; ++k) res[k] = 0;
+  for (k = i; k < j; ++k) {
+    arg[0] = cand + k * NJ; arg[1] = cand + (k + 1) * NJ; res[0] = inc + (k - i) * 4;
+    if (SR_FN(attitude_increment)(arg, res, iw, w, 0)) return -1;
+  }
+  memcpy(e_new, e, (size_t)(i * 4) * sizeof(double));
+  s3_cumprod(e + i * 4, inc, j - i, e_new + i * 4);
+  conj[0] = e[j * 4]; conj[1] = -e[j * 4 + 1]; conj[2] = -e[j * 4 + 2]; conj[3] = -e[j * 4 + 3];
+  s3_mul(e_new + j * 4, conj, turn);
+  for (k = j + 1; k < K; ++k) {
+    s3_mul(turn, e + k * 4, e_new + k * 4);
+    s3_normalise(e_new + k * 4);                /* no drift over many moves */
+  }
+  if (s3_tip_errors(C, S, e_new + (K - 1) * 4, cand + (K - 1) * NJ, &pos, &ang, &tilt)) return -1;
+  if (pos > S->position_limit || ang > S->angle_limit || tilt > S->tilt_limit) return 0;
+  ok = s3_valid_path(C, e_new, cand, i, j + 1);
+  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, cand, j, K);
+  return ok;
+}
+
+/* All sweeps of the shortcutting (planner/path/smooth.py's shortcut): the points strictly inside
+   each window i..i+window (i advancing by stride) moved onto the chord at their arc-length
+   fractions, kept if the acceptance test passes; until a sweep moves nothing.  q (K x NJ) and its
+   attitudes e (K x 4) are updated in place; cand (K x NJ), e_new (K x 4), inc (window x 4) and
+   lengths (window) are scratch.  counts: accepted moves, trials.  Returns 0, 1 if a generated
+   function failed, 2 if a step was NaN. */
+SR_EXPORT int SR_FN(shortcut_spatial)(const s3_checker* C, const s3_shortcut* S, long long K, double* q,
+                                      double* e, double* cand, double* e_new, double* inc, double* len,
+                                      long long* counts) {
+  long long z = S->window, stride = S->stride > 1 ? S->stride : 1, sweep, i, k;
+  counts[0] = counts[1] = 0;
+  if (z < 2 || K <= z) return 0;
+  memcpy(cand, q, (size_t)(K * NJ) * sizeof(double));
+  for (sweep = 0; sweep < S->sweeps; ++sweep) {
+    long long changed = 0;
+    for (i = 0; i + z < K; i += stride) {
+      long long j = i + z;
+      double total, acc = 0.0, off = 0.0;
+      int c, ok;
+      for (k = 0; k < z; ++k) {
+        double sq[NJ];
+        for (c = 0; c < NJ; ++c) { double d = q[(i + k + 1) * NJ + c] - q[(i + k) * NJ + c]; sq[c] = d * d; }
+        len[k] = sqrt(pp_sum(sq, NJ, 1));
+      }
+      total = pp_sum(len, z, 1);
+      if (total <= 0) continue;
+      for (k = 1; k < z; ++k) {
+        double frac;
+        acc += len[k - 1];
+        frac = acc / total;
+        for (c = 0; c < NJ; ++c) {
+          double v = q[i * NJ + c] + frac * (q[j * NJ + c] - q[i * NJ + c]), d = fabs(v - q[(i + k) * NJ + c]);
+          cand[(i + k) * NJ + c] = v;
+          off = d > off || d != d ? d : off;
+        }
+      }
+      if (off <= 1e-9) {
+        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
+        continue;
+      }
+      counts[1]++;
+      ok = s3_acceptable(C, S, K, cand, e, e_new, inc, i, j);
+      if (ok < 0) return ok == -2 ? 2 : 1;
+      if (ok) {
+        memcpy(q + (i + 1) * NJ, cand + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
+        memcpy(e, e_new, (size_t)(K * 4) * sizeof(double));
+        ++changed;
+      } else {
+        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
+      }
+    }
+    counts[0] += changed;
+    if (!changed) break;
+  }
+  return 0;
+}

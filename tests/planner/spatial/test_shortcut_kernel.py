@@ -1,0 +1,106 @@
+"""planner.spatial.shortcut_kernel (modelgen/kernels/shortcut3d.c) against the statement it compiles,
+planner.spatial.smooth.shortcut_reference, on spatial-hinge's Panda: a kinked joint path from the start
+(60 resampled points, 5 sweeps), the goal at its end within a loose and a tight tolerance (the tight one
+rejects moves for the tip error) and checkers at growing margins (the path's own limit, just past it,
+and one that rejects every move): the same moves and the same points to the last bit; the same on a real plan's path
+(spatial-handle, where moves are also rejected for collisions); a NaN path and a wrong shape are
+refused."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner.model import load_model
+from planner.path.smooth import cosine_resample
+from planner.scenario_spatial import SpatialGoal, load_spatial_scenario
+from planner.spatial.context import SpatialContext
+from planner.spatial.shortcut_kernel import SpatialShortcutLimits, shortcut_spatial_compiled
+from planner.spatial.smooth import _shortcut, shortcut_reference
+
+HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
+POINTS = 60
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    sc = load_spatial_scenario(HINGE)
+    sc = dataclasses.replace(sc, settings=sc.settings.replace(smooth_points=POINTS, smooth_sweeps=5))
+    return SpatialContext.build(sc, load_model(sc.robot.path))
+
+
+@pytest.fixture(scope="module")
+def kinked(ctx):
+    """The resampled points of a joint path from the start with a detour (two straight legs)."""
+    q1 = ctx.q0 + np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
+    mid = 0.5 * (ctx.q0 + q1) + np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
+    return cosine_resample(np.vstack([np.linspace(ctx.q0, mid, 6), np.linspace(mid, q1, 6)[1:]]), POINTS)
+
+
+def _goal_at_the_end(ctx, q, tolerance):
+    e = ctx.attitudes(q)[-1]
+    tip = ctx.model.fn["tip_pose"](e, q[-1], ctx.com)
+    goal = SpatialGoal(tuple(tip[:3]), tuple(tip[3:]), position_tolerance=tolerance, angle_tolerance=tolerance)
+    return dataclasses.replace(ctx, scenario=dataclasses.replace(ctx.scenario, goal=goal))
+
+
+@pytest.mark.parametrize("tolerance", [0.05, 1e-4])
+@pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.5])
+def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, tolerance, extra):
+    at = _goal_at_the_end(ctx, kinked, tolerance)
+    at = dataclasses.replace(at, smoothing_checker=at.checker_at(extra))
+    fast, fast_moves = _shortcut(at, kinked)
+    slow, slow_moves = shortcut_reference(at, kinked)
+    assert fast_moves == slow_moves
+    np.testing.assert_array_equal(fast, slow)
+
+
+def test_the_hinge_cases_keep_every_move_or_reject_some_for_the_tip_or_all(ctx, kinked):
+    moves = {(tol, extra): shortcut_reference(dataclasses.replace(
+        _goal_at_the_end(ctx, kinked, tol), smoothing_checker=ctx.checker_at(extra)), kinked)[1]
+        for tol in (0.05, 1e-4) for extra in (0.0, 0.5)}
+    assert 0 < moves[1e-4, 0.0] < moves[0.05, 0.0]
+    assert moves[0.05, 0.5] == moves[1e-4, 0.5] == 0
+
+
+class _CountingChecker:
+    """A compiled checker that counts the batches with an invalid configuration."""
+
+    def __init__(self, checker):
+        self.checker, self.failed = checker, 0
+
+    def valid_configs(self, configs, com):
+        ok = self.checker.valid_configs(configs, com)
+        self.failed += not ok.all()
+        return ok
+
+    def __getattr__(self, name):
+        return getattr(self.checker, name)
+
+
+def test_a_plans_shortcut_makes_the_reference_moves(handle_plan):
+    # A real path (spatial-handle, the shared fixture's plan) and the full 20 sweeps: moves are
+    # rejected for collisions there too.
+    from planner.spatial.smooth import _resample
+    ctx = handle_plan.context
+    points = _resample(ctx, handle_plan.raw_path.q, ctx.settings.smooth_points)
+    counting = _CountingChecker(ctx.smoothing_checker)
+    slow, slow_moves = shortcut_reference(dataclasses.replace(ctx, smoothing_checker=counting), points)
+    fast, fast_moves = _shortcut(ctx, points)
+    assert counting.failed > 0 and 0 < slow_moves
+    assert fast_moves == slow_moves
+    np.testing.assert_array_equal(fast, slow)
+
+
+def test_a_nan_path_and_a_wrong_shape_are_refused(ctx, kinked):
+    e = ctx.attitudes(kinked)
+    limits = SpatialShortcutLimits(tuple(ctx.goal.tip_position), tuple(ctx.goal.tip_quat), tuple(ctx.e0), 1.0, 1.0, 1.0)
+    bad = kinked.copy()
+    bad[30, 2] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        shortcut_spatial_compiled(ctx.model, ctx.checker_at(0.0), ctx.com, ctx.resolution, bad, ctx.attitudes(bad),
+                                  limits, 10, 2)
+    with pytest.raises(ValueError, match="attitudes"):
+        shortcut_spatial_compiled(ctx.model, ctx.checker, ctx.com, ctx.resolution, kinked, e[:-1], limits, 10, 2)
