@@ -206,6 +206,26 @@ static void load_box(const double* src, box3* out) {
   for (k = 0; k < 9; ++k) out->R[k] = src[3 + k];
 }
 
+/* The joint points p (NP rows), the satellite's CoM and its rotation R of configuration x = (ε, q)
+   for the system CoM com.  0, or 1 if a generated function failed. */
+static int spatial_geometry(const double* x, const double* com, double p[NP][3], double* sat, double* R) {
+  casadi_real pts[3 * NP], w[SR_MAX(SR_SZ(joint_positions, W), SR_SZ(sat_position, W))];
+  casadi_int iw[SR_MAX(SR_SZ(joint_positions, IW), SR_SZ(sat_position, IW))];
+  const casadi_real* arg[SR_MAX(SR_MAX(SR_SZ(joint_positions, ARG), SR_SZ(sat_position, ARG)), 3)];
+  casadi_real* res[SR_MAX(SR_SZ(joint_positions, RES), SR_SZ(sat_position, RES))];
+  casadi_int k;
+  for (k = 0; k < (casadi_int)(sizeof(arg) / sizeof(arg[0])); ++k) arg[k] = 0;
+  for (k = 0; k < (casadi_int)(sizeof(res) / sizeof(res[0])); ++k) res[k] = 0;
+  arg[0] = x; arg[1] = x + 4; arg[2] = com;
+  res[0] = pts;
+  if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
+  res[0] = sat;
+  if (SR_FN(sat_position)(arg, res, iw, w, 0)) return 1;
+  for (k = 0; k < NP; ++k) { p[k][0] = pts[k]; p[k][1] = pts[k + NP]; p[k][2] = pts[k + 2 * NP]; }
+  quat_matrix(x, R);
+  return 0;
+}
+
 /* For each of n configurations cfg[i] = (ε (4), q (NJ)): out[i] = 1 if valid, else 0.
    Boxes are rows of 15 numbers: centre (3), rotation (9, row-major), half extents (3); obstacle
    boxes in inertial axes, satellite boxes in satellite axes about its CoM.  Spheres: centre,
@@ -215,27 +235,15 @@ SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double
                                    const double* spheres, casadi_int n_sph, const double* sat_boxes,
                                    casadi_int n_sat, const long long* pairs, casadi_int n_pairs, double margin,
                                    double* out) {
-  casadi_real pts[3 * NP], sat[3], w[SR_MAX(SR_SZ(joint_positions, W), SR_SZ(sat_position, W))];
-  casadi_int iw[SR_MAX(SR_SZ(joint_positions, IW), SR_SZ(sat_position, IW))];
-  const casadi_real* arg[SR_MAX(SR_MAX(SR_SZ(joint_positions, ARG), SR_SZ(sat_position, ARG)), 3)];
-  casadi_real* res[SR_MAX(SR_SZ(joint_positions, RES), SR_SZ(sat_position, RES))];
-  double p[NP][3], R[9];
+  double p[NP][3], sat[3], R[9];
   box3 bx, sb;
   casadi_int i, k, m, j;
-  for (k = 0; k < (casadi_int)(sizeof(arg) / sizeof(arg[0])); ++k) arg[k] = 0;
-  for (k = 0; k < (casadi_int)(sizeof(res) / sizeof(res[0])); ++k) res[k] = 0;
   for (i = 0; i < n; ++i) {
     const double* x = cfg + i * (4 + NJ);
     int ok = 1;
     for (k = 0; k < NJ && ok; ++k) ok = x[4 + k] >= limits[2 * k] && x[4 + k] <= limits[2 * k + 1];
     if (ok) {
-      arg[0] = x; arg[1] = x + 4; arg[2] = com;
-      res[0] = pts;
-      if (SR_FN(joint_positions)(arg, res, iw, w, 0)) return 1;
-      res[0] = sat;
-      if (SR_FN(sat_position)(arg, res, iw, w, 0)) return 1;
-      for (k = 0; k < NP; ++k) { p[k][0] = pts[k]; p[k][1] = pts[k + NP]; p[k][2] = pts[k + 2 * NP]; }
-      quat_matrix(x, R);
+      if (spatial_geometry(x, com, p, sat, R)) return 1;
       for (m = 0; m < n_box && ok; ++m) {
         load_box(boxes + 15 * m, &bx);
         for (k = 0; k < NJ && ok; ++k) ok = capsule_box_apart(p[k], p[k + 1], radius[k], &bx, margin);
@@ -261,5 +269,44 @@ SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double
     }
     out[i] = ok ? 1.0 : 0.0;
   }
+  return 0;
+}
+
+/* For each of n configurations cfg[i] = (ε (4), q (NJ)): out[i] = the least clearance of the link
+   capsules to the obstacle boxes and spheres and of links 2..n to the satellite's boxes (radii
+   subtracted, negative where they overlap; +inf if there is nothing to be clear of): the kinds of
+   SpatialChecker.distances but the links' own pairs, as SpatialContext.min_clearance takes them,
+   with the exact distances of the checks above. */
+SR_EXPORT int SR_FN(clearance_spatial)(casadi_int n, const double* cfg, const double* com, const double* radius,
+                                       const double* boxes, casadi_int n_box, const double* spheres,
+                                       casadi_int n_sph, const double* sat_boxes, casadi_int n_sat, double* out) {
+  double p[NP][3], sat[3], R[9], a[3], b[3], least;
+  box3 bx;
+  casadi_int i, k, m;
+#define SR_LOWER(v) do { double v_ = (v); least = v_ < least || v_ != v_ ? v_ : least; } while (0)   /* NaN stays */
+  for (i = 0; i < n; ++i) {
+    if (spatial_geometry(cfg + i * (4 + NJ), com, p, sat, R)) return 1;
+    least = INFINITY;
+    for (m = 0; m < n_box; ++m) {
+      load_box(boxes + 15 * m, &bx);
+      for (k = 0; k < NJ; ++k) {
+        to_box(&bx, p[k], a);
+        to_box(&bx, p[k + 1], b);
+        SR_LOWER(segment_box(a, b, &bx) - radius[k]);
+      }
+    }
+    for (m = 0; m < n_sph; ++m)
+      for (k = 0; k < NJ; ++k) SR_LOWER(point_segment(spheres + 4 * m, p[k], p[k + 1]) - spheres[4 * m + 3] - radius[k]);
+    for (m = 0; m < n_sat; ++m) {
+      place(sat_boxes + 15 * m, R, sat, &bx);
+      for (k = 1; k < NJ; ++k) {
+        to_box(&bx, p[k], a);
+        to_box(&bx, p[k + 1], b);
+        SR_LOWER(segment_box(a, b, &bx) - radius[k]);
+      }
+    }
+    out[i] = least;
+  }
+#undef SR_LOWER
   return 0;
 }

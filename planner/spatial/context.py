@@ -109,6 +109,11 @@ class SpatialContext:
         values = [v.min() for k, v in d.items() if k != "self" and v.size]
         return float(min(values)) if values else float("inf")
 
+    def report_clearance(self, configs: np.ndarray) -> float:
+        """:meth:`min_clearance` by the compiled checker (``collision3d.c``), the report's figure.
+        The refinement keeps the reference's: its margins follow those doubles."""
+        return float(self.checker.clearances(configs, self.com).min()) if len(configs) else float("inf")
+
     def _steps(self, a: np.ndarray, b: np.ndarray) -> int:
         step = np.maximum(np.abs(b[:, 4:] - a[:, 4:]).max(axis=1), quat_angle(a[:, :4], b[:, :4]))
         return int(np.clip(np.ceil(step.max() / self.resolution), 1, 64))

@@ -210,7 +210,7 @@ def _report(ctx, peps, found, raw, connection, smoothed, sweeps, refinement, del
         refinement=from_dict(SpatialRefinementInfo, info),
         smoothing=SpatialSmoothingInfo(bool(smooth), int(smoothed.moves), int(len(smoothed.resampled)), int(sweeps)),
         collision_free=bool(delivery.collision_free), search_margin_m=float(ctx.search_checker.margin),
-        min_clearance_m=ctx.min_clearance(traj.configs),
+        min_clearance_m=ctx.report_clearance(traj.configs),
         max_torque_fraction=float((np.abs(traj.torque) / limits).max()),
         timing=TimingInfo(len(delivery.history), delivery.history[0]),
         plan_time_s=times["plan"], search_time_s=times["search"],

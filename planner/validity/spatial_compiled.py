@@ -31,6 +31,9 @@ class CompiledSpatialChecker:
         p = ctypes.c_void_p
         self._fn.argtypes = [_c_int, p, p, p, p, p, _c_int, p, _c_int, p, _c_int, p, _c_int, ctypes.c_double, p]
         self._fn.restype = ctypes.c_int
+        self._clearance = model.lib[f"{model.robot.c_name}_clearance_spatial"]
+        self._clearance.argtypes = [_c_int, p, p, p, p, _c_int, p, _c_int, p, _c_int, p]
+        self._clearance.restype = ctypes.c_int
         self._limits = np.ascontiguousarray(np.column_stack([reference.lower, reference.upper]).ravel())
         self._radius = np.ascontiguousarray(reference.radius, dtype=np.float64)
         self._boxes = _box_rows(reference.boxes)
@@ -44,6 +47,20 @@ class CompiledSpatialChecker:
         checked pairs), for other kernels that check configurations with it (shortcut3d.c)."""
         return {"limits": self._limits, "radius": self._radius, "boxes": self._boxes, "spheres": self._spheres,
                 "sat_boxes": self._sat, "pairs": self._pairs}
+
+    def clearances(self, configs: np.ndarray, com) -> np.ndarray:
+        """(N,) the least clearance of each configuration (ε, q) to the obstacles and of links 2..n
+        to the satellite's boxes, radii subtracted (+inf if there is nothing to be clear of): the
+        reference's distances of those kinds, minimised, within about 1e-15 m."""
+        cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, 4 + self.n)
+        com = np.ascontiguousarray(com, dtype=np.float64)
+        out = np.empty(len(cfg))
+        addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
+        if len(cfg) and self._clearance(len(cfg), addr(cfg), addr(com), addr(self._radius), addr(self._boxes),
+                                        len(self._boxes), addr(self._spheres), len(self._spheres), addr(self._sat),
+                                        len(self._sat), addr(out)):
+            raise RuntimeError("clearance_spatial failed")
+        return out
 
     def valid_configs(self, configs: np.ndarray, com) -> np.ndarray:
         """(N,) bool of configuration rows (ε, q), shape (N, 4 + n), system CoM ``com``."""

@@ -1,7 +1,8 @@
 """The compiled spatial checker (modelgen/kernels/collision3d.c) gives the NumPy reference's
 verdict (planner/validity/spatial.py) on random configurations of the Panda reference robot, among
 obstacle boxes and spheres placed where the arm and the satellite's boxes reach them; the only
-allowed disagreements are states whose clearance is within 1e-9 m of the threshold."""
+allowed disagreements are states whose clearance is within 1e-9 m of the threshold; its clearances are the
+reference's least distances."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -104,3 +105,29 @@ def test_configurations_not_finite_are_invalid_as_in_the_reference(panda):
     got = compiled.valid_configs(np.column_stack([e, q]), com)
     np.testing.assert_array_equal(got, want)
     assert not got[1:4].any() and not got[5]
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_compiled_clearances_are_the_references_least_distances(panda, seed):
+    """clearances: per configuration, the least of the reference's obstacle, sphere and satellite
+    distances (not the links' own pairs), within 1e-13 m; negative where a link meets an obstacle;
+    NaN for a configuration that is not finite."""
+    robot, sm = panda
+    rng = np.random.default_rng(seed)
+    n, count = robot.n, 3000
+    com = sm.system_com(np.array([1.0, 0, 0, 0]), np.zeros(n))
+    lo = np.array([link.joint_limits[0] for link in robot.links])
+    hi = np.array([link.joint_limits[1] for link in robot.links])
+    q = rng.uniform(lo, hi, (count, n))
+    tilt = Rotation.from_rotvec(rng.normal(size=(count, 3)) * 0.3).as_quat()
+    e = np.column_stack([tilt[:, 3], tilt[:, :3]])
+    reference = SpatialChecker(robot, _obstacles(rng), 0.02, [])
+    got = CompiledSpatialChecker(sm.model, reference).clearances(np.column_stack([e, q]), com)
+    d = reference.distances(e, sm.fn["sat_position"].batch(e, q, com), sm.fn["joint_positions"].batch(e, q, com))
+    want = np.min(np.column_stack([d[k].reshape(count, -1) for k in ("obstacle", "sphere", "satellite")]), axis=1)
+    assert (want < 0).mean() > 0.05 and (want > 0.05).mean() > 0.05          # meeting and clear both represented
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    bad = np.column_stack([e[:2], q[:2]])
+    bad[1, 5] = np.nan
+    out = CompiledSpatialChecker(sm.model, reference).clearances(bad, com)
+    assert np.isfinite(out[0]) and np.isnan(out[1])
