@@ -296,7 +296,8 @@ SR_EXPORT int SR_FN(clearance_spatial)(casadi_int n, const double* cfg, const do
       }
     }
     for (m = 0; m < n_sph; ++m)
-      for (k = 0; k < NJ; ++k) SR_LOWER(point_segment(spheres + 4 * m, p[k], p[k + 1]) - spheres[4 * m + 3] - radius[k]);
+      for (k = 0; k < NJ; ++k)
+        SR_LOWER(point_segment(spheres + 4 * m, p[k], p[k + 1]) - spheres[4 * m + 3] - radius[k]);
     for (m = 0; m < n_sat; ++m) {
       place(sat_boxes + 15 * m, R, sat, &bx);
       for (k = 1; k < NJ; ++k) {
