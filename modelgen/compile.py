@@ -49,7 +49,7 @@ def kernel_sources(robot) -> list[Path]:
     if robot.kind == "planar":
         return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
                                             "lanes.c", "separation.c")]
-    return [KERNELS / "collision3d.c", KERNELS / "shortcut3d.c"]
+    return [KERNELS / "collision3d.c", KERNELS / "path3d.c"]
 
 
 def flags() -> dict:

@@ -21,6 +21,7 @@ self-motion and the starts, the fixed points are the roots.
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -53,12 +54,21 @@ class SpatialPEPs:
     consistent: bool = True     # the roots are attitude-consistent (False: the sampled attitudes' fallback)
 
 
+@functools.lru_cache(maxsize=8)
+def _angle_cdf(max_tilt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The tilt angle's CDF on a grid of the ball's radii (the search samples two attitudes an
+    iteration, so it is kept rather than computed for each)."""
+    grid = np.linspace(0.0, max_tilt, 4001)
+    cdf = (grid - np.sin(grid)) / (max_tilt - math.sin(max_tilt))
+    grid.flags.writeable = cdf.flags.writeable = False
+    return grid, cdf
+
+
 def sample_attitudes(center, max_tilt: float, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` attitudes (w, x, y, z) uniform (Haar measure) in the geodesic ball of radius
     ``max_tilt`` around ``center``, the center itself first.  The angle of a uniform rotation has
     density (1 − cos θ)/π; its CDF (θ − sin θ)/π is inverted numerically."""
-    grid = np.linspace(0.0, max_tilt, 4001)
-    cdf = (grid - np.sin(grid)) / (max_tilt - math.sin(max_tilt))
+    grid, cdf = _angle_cdf(float(max_tilt))
     angles = np.interp(rng.random(count - 1), cdf, grid)
     axes = rng.normal(size=(count - 1, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)

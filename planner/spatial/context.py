@@ -18,6 +18,7 @@ from ..context import SEARCH_EXTRA_MARGIN, SMOOTHING_EXTRA_MARGIN, InvalidStartE
 from ..model import Model
 from ..validity.spatial import SpatialChecker, allowed_collisions
 from ..validity.spatial_compiled import CompiledSpatialChecker
+from .path_kernel import SpatialPathKernel, path_kernel
 from .quaternion import quat_angle, quat_cumprod, slerp_steps
 
 __all__ = ["SpatialContext", "SpatialTipErrors", "start_allowed_collisions"]
@@ -133,6 +134,10 @@ class SpatialContext:
         m = self._steps(a, b) if steps is None else int(steps)
         inner = self._interpolate(a, b, np.arange(1, m + 1) / m).reshape(-1, configs.shape[1])
         return np.concatenate([configs[:1], inner])
+
+    def path_kernel(self, checker: CompiledSpatialChecker | None = None) -> SpatialPathKernel:
+        """The compiled path operations with ``checker`` (default the scenario's margin's)."""
+        return path_kernel(self.model, checker or self.checker, self.com, self.resolution)
 
     def valid_path(self, configs: np.ndarray, checker: CompiledSpatialChecker | None = None) -> bool:
         """Every densely interpolated configuration of the path is valid."""

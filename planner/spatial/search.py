@@ -72,10 +72,10 @@ def _gains(s, direction: int) -> np.ndarray:
 
 
 def _valid_edge(ctx: SpatialContext, start: np.ndarray, states: np.ndarray) -> bool:
+    """The edge's dense states after its start (a tree's node) valid at the planning margin."""
     n = ctx.n
     configs = np.concatenate([start[None, :4 + n], states[:, :4 + n]])
-    dense = ctx.dense(configs)[1:]
-    return bool(np.all(ctx.valid_configs(dense, ctx.search_checker)))
+    return ctx.path_kernel(ctx.search_checker).valid_path(configs, skip_first=True)
 
 
 def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarray, rng: np.random.Generator, *,

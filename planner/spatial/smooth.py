@@ -10,8 +10,8 @@ import numpy as np
 
 from ..path.smooth import cosine_resample, round_corners, shortcut
 from .context import SpatialContext, SpatialTipErrors
+from .path_kernel import SpatialShortcutLimits
 from .quaternion import quat_cumprod, quat_mul
-from .shortcut_kernel import SpatialShortcutLimits, shortcut_spatial_compiled
 
 __all__ = ["SpatialSmoothedPath", "smooth_spatial", "shortcut_reference"]
 
@@ -58,15 +58,14 @@ def _shortcut(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]
     """Shortcutting at the smoothing margin (:func:`shortcut_reference`) in one compiled call."""
     e = ctx.attitudes(points)
     window, stride = _window(ctx, points)
-    return shortcut_spatial_compiled(ctx.model, ctx.smoothing_checker, ctx.com, ctx.resolution, points, e,
-                                     _limits(ctx, ctx.tip_errors(e[-1], points[-1])), window,
-                                     ctx.settings.smooth_sweeps, stride)
+    return ctx.path_kernel(ctx.smoothing_checker).shortcut(points, e, _limits(ctx, ctx.tip_errors(e[-1], points[-1])),
+                                                           window, ctx.settings.smooth_sweeps, stride)
 
 
 def shortcut_reference(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:
     """Shortcutting at the smoothing margin that keeps the final tip and the tilt within
     :func:`_limits`: a move changes the attitude, so the final tip pose, too.  The statement the
-    compiled shortcut (``modelgen/kernels/shortcut3d.c``) is tested against."""
+    compiled shortcut (``modelgen/kernels/path3d.c``) is tested against."""
     increment = ctx.model.fn["attitude_increment"]
     state = {"e": ctx.attitudes(points)}
     limits = _limits(ctx, ctx.tip_errors(state["e"][-1], points[-1]))

@@ -44,7 +44,7 @@ class CompiledSpatialChecker:
 
     def kernel_arrays(self) -> dict:
         """The arrays the kernel reads (limits, radii, obstacle boxes and spheres, satellite boxes,
-        checked pairs), for other kernels that check configurations with it (shortcut3d.c)."""
+        checked pairs), for other kernels that check configurations with it (path3d.c)."""
         return {"limits": self._limits, "radius": self._radius, "boxes": self._boxes, "spheres": self._spheres,
                 "sat_boxes": self._sat, "pairs": self._pairs}
 

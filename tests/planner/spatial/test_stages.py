@@ -67,7 +67,7 @@ def test_shortcut_attitudes_match_a_full_integration(ctx, peps):
             seen.append(configs.copy())
             return original(configs, checker)
     spy = Spy()
-    # The Python statement (the compiled shortcut makes its moves: test_shortcut_kernel.py).
+    # The Python statement (the compiled shortcut makes its moves: test_path_kernel.py).
     points, moves = smooth.shortcut_reference(spy, q)
     assert seen, "no move was tried"
     final = ctx.attitudes(points)

@@ -1,10 +1,11 @@
-"""planner.spatial.shortcut_kernel (modelgen/kernels/shortcut3d.c) against the statement it compiles,
-planner.spatial.smooth.shortcut_reference, on spatial-hinge's Panda: a kinked joint path from the start
-(60 resampled points, 5 sweeps), the goal at its end within a loose and a tight tolerance (the tight one
-rejects moves for the tip error) and checkers at growing margins (the path's own limit, just past it,
-and one that rejects every move): the same moves and the same points to the last bit; the same on a real plan's path
-(spatial-handle, where moves are also rejected for collisions); a NaN path and a wrong shape are
-refused."""
+"""planner.spatial.path_kernel (modelgen/kernels/path3d.c) against the statements it compiles.
+The shortcutting against planner.spatial.smooth.shortcut_reference, on spatial-hinge's Panda: a kinked
+joint path from the start (60 resampled points, 5 sweeps), the goal at its end within a loose and a
+tight tolerance (the tight one rejects moves for the tip error) and checkers at growing margins (the
+path's own limit, just past it, and one that rejects every move): the same moves and the same points
+to the last bit; the same on a real plan's path (spatial-handle, where moves are also rejected for
+collisions).  The dense check against SpatialContext.valid_path on stretches of the path, with and
+without their first point.  A NaN path and a wrong shape are refused."""
 from __future__ import annotations
 
 import dataclasses
@@ -17,7 +18,7 @@ from planner.model import load_model
 from planner.path.smooth import cosine_resample
 from planner.scenario_spatial import SpatialGoal, load_spatial_scenario
 from planner.spatial.context import SpatialContext
-from planner.spatial.shortcut_kernel import SpatialShortcutLimits, shortcut_spatial_compiled
+from planner.spatial.path_kernel import SpatialShortcutLimits
 from planner.spatial.smooth import _shortcut, shortcut_reference
 
 HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
@@ -99,8 +100,35 @@ def test_a_nan_path_and_a_wrong_shape_are_refused(ctx, kinked):
     limits = SpatialShortcutLimits(tuple(ctx.goal.tip_position), tuple(ctx.goal.tip_quat), tuple(ctx.e0), 1.0, 1.0, 1.0)
     bad = kinked.copy()
     bad[30, 2] = np.nan
+    kernel = ctx.path_kernel(ctx.checker_at(0.0))
     with pytest.raises(ValueError, match="NaN"):
-        shortcut_spatial_compiled(ctx.model, ctx.checker_at(0.0), ctx.com, ctx.resolution, bad, ctx.attitudes(bad),
-                                  limits, 10, 2)
+        kernel.shortcut(bad, ctx.attitudes(bad), limits, 10, 2)
+    with pytest.raises(ValueError, match="NaN"):
+        kernel.valid_path(ctx.configs(bad))
     with pytest.raises(ValueError, match="attitudes"):
-        shortcut_spatial_compiled(ctx.model, ctx.checker, ctx.com, ctx.resolution, kinked, e[:-1], limits, 10, 2)
+        kernel.shortcut(kinked, e[:-1], limits, 10, 2)
+    with pytest.raises(ValueError, match="expected"):
+        kernel.valid_path(kinked)
+
+
+@pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.12])
+def test_the_compiled_path_check_is_valid_path(ctx, kinked, extra):
+    # Whole paths, stretches of them, single points and edges without their first point, at margins
+    # around the kinked path's own: the verdicts of SpatialContext.valid_path (of the dense rows
+    # after the first, for an edge).
+    checker = ctx.checker_at(extra)
+    kernel = ctx.path_kernel(checker)
+    configs = ctx.configs(kinked)
+    rng = np.random.default_rng(int(extra * 1000))
+    stretches = [(0, len(configs)), (0, 1), (59, 60)] + [tuple(sorted(rng.choice(61, 2, replace=False)))
+                                                         for _ in range(40)]
+    verdicts = set()
+    for a, b in stretches:
+        part = configs[a:b]
+        want = ctx.valid_path(part, checker)
+        assert kernel.valid_path(part) == want, (a, b)
+        edge = bool(np.all(ctx.valid_configs(ctx.dense(part)[1:], checker))) if len(part) else True
+        assert kernel.valid_path(part, skip_first=True) == edge, (a, b)
+        verdicts |= {want, edge}
+    assert verdicts == ({True} if extra <= 0.105 else {True, False})   # the path's own limit: 0.105-0.106 m
+    assert ctx.path_kernel(checker) is kernel                   # built once per checker

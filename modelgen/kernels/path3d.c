@@ -1,17 +1,19 @@
-/* The shortcutting of a spatial robot's joint path, all sweeps in one call (docs/design.md,
-   "Spatial smoothing").  The Python statement of the same loop is planner/path/smooth.py's
-   shortcut with the acceptance test of planner/spatial/smooth.py (shortcut_reference), the
-   reference it is tested against; this makes the same decisions on the same numbers:
+/* Spatial path operations in compiled calls (docs/design.md, 11.4): the dense check of a path
+   (the search's edges) and the shortcutting of a joint path, all sweeps in one call.  Their Python
+   statements are SpatialContext.valid_path and planner/path/smooth.py's shortcut with the
+   acceptance test of planner/spatial/smooth.py (shortcut_reference), the references they are
+   tested against; these make the same decisions on the same numbers:
    - quaternion products, normalisations and the attitude prefix scan are
      planner/spatial/quaternion.py's, operation for operation, and every sum (a norm, a window's
      length, a dot product) is NumPy's pairwise sum in its order (numpy_sum.h), so the moved
      points and the attitudes are the same to the last bit;
-   - a stretch is checked as SpatialContext.valid_path checks it: its first configuration, then
-     m interpolations j / m (j = 1..m) of each segment, m the stretch's largest joint step or
+   - a path is checked as SpatialContext.valid_path checks it: its first configuration, then
+     m interpolations j / m (j = 1..m) of each segment, m the path's largest joint step or
      attitude angle over the resolution, rounded up, within [1, 64];
    - the angles (geodesic, 2 atan2(|v|, |w|)) are computed with libm's atan2, NumPy's arctan2 may
      use its own vector routines: a decision could depend on that only at an exact tie of an
-     angle with its limit or of a step count with an integer.
+     angle with its limit or of a step count with an integer; so could one on the tip's position
+     error, a norm NumPy takes by BLAS's dot product (fused multiply-adds on some CPUs).
 
    Hand-written, compiled beside each spatial robot's generated code: model_config.h (generated)
    names the robot's functions and sizes (SR_FN, SR_SZ, SR_NJ). */
@@ -31,7 +33,7 @@
 #define S3_ARG SR_MAX(SR_MAX(SR_SZ(attitude_increment, ARG), SR_SZ(tip_pose, ARG)), 3)
 #define S3_RES SR_MAX(SR_MAX(SR_SZ(attitude_increment, RES), SR_SZ(tip_pose, RES)), 1)
 
-typedef struct {                    /* mirrored by planner/spatial/shortcut_kernel.py (size checked) */
+typedef struct {                    /* mirrored by planner/spatial/path_kernel.py (size checked) */
   const double* com;                /* 3: the system CoM */
   const double* limits;             /* the arguments of valid_spatial (collision3d.c) */
   const double* radius;
@@ -47,13 +49,13 @@ typedef struct {                    /* mirrored by planner/spatial/shortcut_kern
   double resolution;                /* rad: the largest joint step or attitude angle between checks */
 } s3_checker;
 
-typedef struct {                    /* mirrored by planner/spatial/shortcut_kernel.py (size checked) */
+typedef struct {                    /* mirrored by planner/spatial/path_kernel.py (size checked) */
   double goal_position[3], goal_quat[4], e0[4];
   double position_limit, angle_limit, tilt_limit;
   long long window, sweeps, stride;
 } s3_shortcut;
 
-SR_EXPORT void SR_FN(shortcut3d_struct_sizes)(long long* sizes) {
+SR_EXPORT void SR_FN(path3d_struct_sizes)(long long* sizes) {
   sizes[0] = (long long)sizeof(s3_checker);
   sizes[1] = (long long)sizeof(s3_shortcut);
 }
@@ -93,17 +95,21 @@ static int s3_valid(const s3_checker* C, const double* cfg) {
 }
 
 /* The stretch of rows a..b-1 of the path (attitudes e, joints q), as SpatialContext.valid_path:
-   its first configuration, then each segment's interpolations at the stretch's subdivision
-   (slerp_steps for the attitude: normalised linear interpolation, b's sign flipped onto a's
-   hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is NaN (NumPy would
-   not convert the subdivision to an integer either). */
-static int s3_valid_path(const s3_checker* C, const double* e, const double* q, long long a, long long b) {
+   its first configuration (unless first is 0), then each segment's interpolations at the
+   stretch's subdivision (slerp_steps for the attitude: normalised linear interpolation, b's sign
+   flipped onto a's hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is
+   NaN (NumPy would not convert the subdivision to an integer either). */
+static int s3_valid_path(const s3_checker* C, const double* e, const double* q, long long a, long long b,
+                         int first) {
   double cfg[NC], largest = 0.0, m_real;
   long long k;
   int m, j, c, ok;
-  memcpy(cfg, e + a * 4, 4 * sizeof(double));
-  memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
-  if ((ok = s3_valid(C, cfg)) != 1 || b - a < 2) return ok;
+  if (first) {
+    memcpy(cfg, e + a * 4, 4 * sizeof(double));
+    memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
+    if ((ok = s3_valid(C, cfg)) != 1) return ok;
+  }
+  if (b - a < 2) return 1;
   for (k = a; k + 1 < b; ++k) {
     double step = s3_angle(e + k * 4, e + (k + 1) * 4), joint = 0.0;
     for (c = 0; c < NJ; ++c) {
@@ -130,6 +136,21 @@ static int s3_valid_path(const s3_checker* C, const double* e, const double* q, 
     }
   }
   return 1;
+}
+
+/* The path of K configurations (ε, q) (rows of 4 + NJ) as SpatialContext.valid_path checks it, or
+   without its first configuration if skip_first (the search's edge check: SpatialContext.dense's
+   rows after the first, a tree's node).  e (K x 4) and q (K x NJ) are scratch.  1 valid, 0 not, -1
+   a generated function failed, -2 a step is NaN. */
+SR_EXPORT int SR_FN(valid_path_spatial)(const s3_checker* C, long long K, const double* configs, long long skip_first,
+                                        double* e, double* q) {
+  long long k;
+  if (K < 1) return 1;
+  for (k = 0; k < K; ++k) {
+    memcpy(e + k * 4, configs + k * NC, 4 * sizeof(double));
+    memcpy(q + k * NJ, configs + k * NC + 4, NJ * sizeof(double));
+  }
+  return s3_valid_path(C, e, q, 0, K, !skip_first);
 }
 
 /* The tip's errors at (ε, q) against the goal, as SpatialContext.tip_errors: position, angle, and
@@ -202,8 +223,8 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
   }
   if (s3_tip_errors(C, S, e_new + (K - 1) * 4, cand + (K - 1) * NJ, &pos, &ang, &tilt)) return -1;
   if (pos > S->position_limit || ang > S->angle_limit || tilt > S->tilt_limit) return 0;
-  ok = s3_valid_path(C, e_new, cand, i, j + 1);
-  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, cand, j, K);
+  ok = s3_valid_path(C, e_new, cand, i, j + 1, 1);
+  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, cand, j, K, 1);
   return ok;
 }
 

@@ -1,0 +1,125 @@
+"""Binding of the compiled spatial path operations (``modelgen/kernels/path3d.c``): the dense
+check of a path (:meth:`planner.spatial.context.SpatialContext.valid_path`) and the shortcutting
+(every sweep and acceptance test of :func:`planner.spatial.smooth.shortcut_reference`), each in
+one call, with the same decisions on the same numbers."""
+from __future__ import annotations
+
+import ctypes
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..validity.spatial_compiled import CompiledSpatialChecker
+
+__all__ = ["SpatialShortcutLimits", "SpatialPathKernel", "path_kernel"]
+
+_ll, _dbl, _p = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p
+
+
+class _Checker(ctypes.Structure):
+    _fields_ = [("com", _p), ("limits", _p), ("radius", _p), ("boxes", _p), ("n_box", _ll), ("spheres", _p),
+                ("n_sph", _ll), ("sat_boxes", _p), ("n_sat", _ll), ("pairs", _p), ("n_pairs", _ll),
+                ("margin", _dbl), ("resolution", _dbl)]
+
+
+class _Shortcut(ctypes.Structure):
+    _fields_ = [("goal_position", _dbl * 3), ("goal_quat", _dbl * 4), ("e0", _dbl * 4), ("position_limit", _dbl),
+                ("angle_limit", _dbl), ("tilt_limit", _dbl), ("window", _ll), ("sweeps", _ll), ("stride", _ll)]
+
+
+@dataclass(frozen=True)
+class SpatialShortcutLimits:
+    """What a move must keep: the final tip within these of the goal pose, the final attitude
+    within ``tilt_limit`` of ``e0``."""
+    goal_position: tuple[float, float, float]
+    goal_quat: tuple[float, float, float, float]
+    e0: tuple[float, float, float, float]
+    position_limit: float
+    angle_limit: float
+    tilt_limit: float
+
+
+def _addr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+class SpatialPathKernel:
+    """The compiled path operations of a model with one checker (its margin, obstacles and checked
+    pairs), the system CoM and the dense checks' resolution; built once and called many times."""
+
+    def __init__(self, model, checker: CompiledSpatialChecker, com, resolution: float):
+        lib, prefix = model.lib, model.robot.c_name
+        sizes_fn = lib[f"{prefix}_path3d_struct_sizes"]
+        sizes_fn.argtypes, sizes_fn.restype = [_p], None
+        sizes = (_ll * 2)()
+        sizes_fn(sizes)
+        for struct, size in zip((_Checker, _Shortcut), sizes):
+            if ctypes.sizeof(struct) != size:
+                raise RuntimeError(f"{model.library}: the spatial path kernel's {struct.__name__} has {size} bytes, "
+                                   f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
+        self.model, self.n = model, model.n
+        self._com = np.ascontiguousarray(com, dtype=float)
+        self._arrays = a = checker.kernel_arrays()               # kept alive: the struct points into them
+        self._checker = _Checker(
+            com=_addr(self._com), limits=_addr(a["limits"]), radius=_addr(a["radius"]), boxes=_addr(a["boxes"]),
+            n_box=len(a["boxes"]), spheres=_addr(a["spheres"]), n_sph=len(a["spheres"]),
+            sat_boxes=_addr(a["sat_boxes"]), n_sat=len(a["sat_boxes"]), pairs=_addr(a["pairs"]),
+            n_pairs=len(a["pairs"]), margin=checker.margin, resolution=float(resolution))
+        self._checker_ref = ctypes.byref(self._checker)
+        self._valid = lib[f"{prefix}_valid_path_spatial"]
+        self._valid.argtypes, self._valid.restype = [_p, _ll, _p, _ll, _p, _p], ctypes.c_int
+        self._shortcut = lib[f"{prefix}_shortcut_spatial"]
+        self._shortcut.argtypes, self._shortcut.restype = [_p, _p, _ll] + [_p] * 7, ctypes.c_int
+
+    def valid_path(self, configs: np.ndarray, skip_first: bool = False) -> bool:
+        """:meth:`SpatialContext.valid_path` of the rows (ε, q) (K, 4 + n), or of every dense
+        configuration but the first (``skip_first``: an edge from a tree's node)."""
+        cfg = np.ascontiguousarray(configs, dtype=float)
+        if cfg.ndim != 2 or cfg.shape[1] != 4 + self.n:
+            raise ValueError(f"valid_path: configurations (K, {4 + self.n}) expected, got shape {cfg.shape}")
+        K = len(cfg)
+        e, q = np.empty((max(K, 1), 4)), np.empty((max(K, 1), self.n))       # scratch, alive through the call
+        rc = self._valid(self._checker_ref, K, _addr(cfg), int(skip_first), _addr(e), _addr(q))
+        if rc < 0:
+            raise (ValueError("valid_path: a step of the path is NaN") if rc == -2
+                   else RuntimeError("a generated function failed inside the spatial path kernel"))
+        return bool(rc)
+
+    def shortcut(self, points: np.ndarray, attitudes: np.ndarray, limits: SpatialShortcutLimits, window: int,
+                 sweeps: int, stride: int = 1) -> tuple[np.ndarray, int]:
+        """The shortcutting of the joint path ``points`` (K, n), whose attitudes are ``attitudes``
+        (K, 4): the new path and the number of accepted moves."""
+        q = np.array(points, dtype=float, order="C")
+        e = np.array(attitudes, dtype=float, order="C")
+        K, n = q.shape
+        if n != self.n or e.shape != (K, 4):
+            raise ValueError("shortcut: points (K, n) and their K attitudes (K, 4) expected")
+        params = _Shortcut(goal_position=(_dbl * 3)(*limits.goal_position), goal_quat=(_dbl * 4)(*limits.goal_quat),
+                           e0=(_dbl * 4)(*limits.e0), position_limit=limits.position_limit,
+                           angle_limit=limits.angle_limit, tilt_limit=limits.tilt_limit, window=int(window),
+                           sweeps=int(sweeps), stride=max(1, int(stride)))
+        z = max(1, int(window))
+        cand, e_new, inc, lengths = np.empty_like(q), np.empty_like(e), np.empty((z, 4)), np.empty(z)
+        counts = np.zeros(2, dtype=np.int64)
+        rc = self._shortcut(self._checker_ref, ctypes.byref(params), K, _addr(q), _addr(e), _addr(cand),
+                            _addr(e_new), _addr(inc), _addr(lengths), _addr(counts))
+        if rc == 2:
+            raise ValueError("shortcut: a step of the path is NaN")
+        if rc:
+            raise RuntimeError("a generated function failed inside the spatial path kernel")
+        return q, int(counts[0])
+
+
+# The kernels built for a checker, per (CoM, resolution): a plan's search asks for one at every edge.
+_KERNELS: "weakref.WeakKeyDictionary[CompiledSpatialChecker, dict]" = weakref.WeakKeyDictionary()
+
+
+def path_kernel(model, checker: CompiledSpatialChecker, com, resolution: float) -> SpatialPathKernel:
+    """The :class:`SpatialPathKernel` of these, built at the first call and kept while the checker
+    lives."""
+    per_checker = _KERNELS.setdefault(checker, {})
+    key = (np.ascontiguousarray(com, dtype=float).tobytes(), float(resolution))
+    if key not in per_checker:
+        per_checker[key] = SpatialPathKernel(model, checker, com, resolution)
+    return per_checker[key]
