@@ -26,6 +26,7 @@
 
 #define NJ SR_NJ
 #define NC (4 + NJ)                 /* configuration (ε, q) */
+#include "shortcut_window.h"
 #define S3_MAXSUB 64                /* most interpolations of a segment (SpatialContext._steps) */
 
 #define S3_W SR_MAX(SR_SZ(attitude_increment, W), SR_SZ(tip_pose, W))
@@ -237,46 +238,22 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
 SR_EXPORT int SR_FN(shortcut_spatial)(const s3_checker* C, const s3_shortcut* S, long long K, double* q,
                                       double* e, double* cand, double* e_new, double* inc, double* len,
                                       long long* counts) {
-  long long z = S->window, stride = S->stride > 1 ? S->stride : 1, sweep, i, k;
+  long long z = S->window, stride = S->stride > 1 ? S->stride : 1, sweep, i;
   counts[0] = counts[1] = 0;
   if (z < 2 || K <= z) return 0;
   memcpy(cand, q, (size_t)(K * NJ) * sizeof(double));
   for (sweep = 0; sweep < S->sweeps; ++sweep) {
     long long changed = 0;
     for (i = 0; i + z < K; i += stride) {
-      long long j = i + z;
-      double total, acc = 0.0, off = 0.0;
-      int c, ok;
-      for (k = 0; k < z; ++k) {
-        double sq[NJ];
-        for (c = 0; c < NJ; ++c) { double d = q[(i + k + 1) * NJ + c] - q[(i + k) * NJ + c]; sq[c] = d * d; }
-        len[k] = sqrt(pp_sum(sq, NJ, 1));
-      }
-      total = pp_sum(len, z, 1);
-      if (total <= 0) continue;
-      for (k = 1; k < z; ++k) {
-        double frac;
-        acc += len[k - 1];
-        frac = acc / total;
-        for (c = 0; c < NJ; ++c) {
-          double v = q[i * NJ + c] + frac * (q[j * NJ + c] - q[i * NJ + c]), d = fabs(v - q[(i + k) * NJ + c]);
-          cand[(i + k) * NJ + c] = v;
-          off = d > off || d != d ? d : off;
-        }
-      }
-      if (off <= 1e-9) {
-        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
-        continue;
-      }
+      int ok;
+      if (!sw_chord(q, cand, i, z, len)) continue;
       counts[1]++;
-      ok = s3_acceptable(C, S, K, cand, e, e_new, inc, i, j);
+      ok = s3_acceptable(C, S, K, cand, e, e_new, inc, i, i + z);
       if (ok < 0) return ok == -2 ? 2 : 1;
+      sw_settle(q, cand, i, z, ok);
       if (ok) {
-        memcpy(q + (i + 1) * NJ, cand + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
         memcpy(e, e_new, (size_t)(K * 4) * sizeof(double));
         ++changed;
-      } else {
-        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
       }
     }
     counts[0] += changed;

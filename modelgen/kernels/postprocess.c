@@ -22,6 +22,7 @@
 
 #define NJ SR_NJ
 #define NC (NJ + 1)                 /* configuration (Θ, θ) */
+#include "shortcut_window.h"
 #define PP_MAXSUB 32                /* most interpolations between consecutive configurations */
 /* m: the clearance a certificate must keep after the rotation it allows; far above the checks'
    touching tolerance (1e-12 m) and the rounding of the rotated positions (about 1e-15 m). */
@@ -62,14 +63,6 @@ SR_EXPORT void SR_FN(postprocess_struct_sizes)(long long* sizes) {
   sizes[0] = (long long)sizeof(pp_checker);
   sizes[1] = (long long)sizeof(pp_shortcut);
   sizes[2] = (long long)sizeof(pp_certificate);
-}
-
-/* ||b - a|| as np.linalg.norm of the difference row. */
-static double pp_distance(const double* a, const double* b) {
-  double sq[NJ];
-  int c;
-  for (c = 0; c < NJ; ++c) { double d = b[c] - a[c]; sq[c] = d * d; }
-  return sqrt(pp_sum(sq, NJ, 1));
 }
 
 static int pp_valid(const pp_checker* P, const double* cfg) {
@@ -234,27 +227,10 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
     long long changed = 0;
     for (i = 0; i + z < K; i += stride) {
       long long j = i + z, slot = i / stride, last_move = 0;
-      double total, acc, off = 0.0, delta, last, pos, ang, *inc = inc_cache + slot * z, *lengths = sat_new + i;
-      int c, ok;
-      /* The window's arc-length fractions (sat_new[i..j) serves as scratch for the lengths). */
-      for (k = 0; k < z; ++k) lengths[k] = pp_distance(q + (i + k) * NJ, q + (i + k + 1) * NJ);
-      total = pp_sum(lengths, z, 1);
-      if (total <= 0) continue;
-      acc = 0.0;
-      for (k = 1; k < z; ++k) {
-        double frac;
-        acc += lengths[k - 1];
-        frac = acc / total;
-        for (c = 0; c < NJ; ++c) {
-          double v = q[i * NJ + c] + frac * (q[j * NJ + c] - q[i * NJ + c]);
-          cand[(i + k) * NJ + c] = v;
-          off = fmax(off, fabs(v - q[(i + k) * NJ + c]));
-        }
-      }
-      if (off <= 1e-9) {
-        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
-        continue;
-      }
+      double acc, delta, last, pos, ang, *inc = inc_cache + slot * z;
+      int ok;
+      /* The window's chord (sat_new[i..j) serves as scratch for the lengths). */
+      if (!sw_chord(q, cand, i, z, sat_new + i)) continue;
       ++trial;
       counts[1]++;
       /* Satellite angles of the candidate: the window's increments (reused if none of its points
@@ -281,13 +257,11 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
         if (ok == 1 && K - j > 1) ok = pp_valid_path(P, sat_new, cand, j, K, cert, K);
         if (ok < 0) return 1;
       }
+      sw_settle(q, cand, i, z, ok);
       if (ok) {
-        memcpy(q + (i + 1) * NJ, cand + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
         memcpy(sat + i + 1, sat_new + i + 1, (size_t)(K - i - 1) * sizeof(double));
         for (k = i + 1; k < j; ++k) moved_at[k] = trial;
         ++changed;
-      } else {
-        memcpy(cand + (i + 1) * NJ, q + (i + 1) * NJ, (size_t)((z - 1) * NJ) * sizeof(double));
       }
     }
     counts[0] += changed;

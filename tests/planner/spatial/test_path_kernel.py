@@ -9,48 +9,31 @@ without their first point.  A NaN path and a wrong shape are refused."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from spatial_paths import POINTS, goal_at_the_end, kinked_path, smoothing_context
 
-from planner.model import load_model
 from planner.path.smooth import cosine_resample
-from planner.scenario_spatial import SpatialGoal, load_spatial_scenario
-from planner.spatial.context import SpatialContext
 from planner.spatial.path_kernel import SpatialShortcutLimits
 from planner.spatial.smooth import _shortcut, shortcut_reference
-
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
-POINTS = 60
 
 
 @pytest.fixture(scope="module")
 def ctx():
-    sc = load_spatial_scenario(HINGE)
-    sc = dataclasses.replace(sc, settings=sc.settings.replace(smooth_points=POINTS, smooth_sweeps=5))
-    return SpatialContext.build(sc, load_model(sc.robot.path))
+    return smoothing_context()
 
 
 @pytest.fixture(scope="module")
 def kinked(ctx):
-    """The resampled points of a joint path from the start with a detour (two straight legs)."""
-    q1 = ctx.q0 + np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
-    mid = 0.5 * (ctx.q0 + q1) + np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
-    return cosine_resample(np.vstack([np.linspace(ctx.q0, mid, 6), np.linspace(mid, q1, 6)[1:]]), POINTS)
-
-
-def _goal_at_the_end(ctx, q, tolerance):
-    e = ctx.attitudes(q)[-1]
-    tip = ctx.model.fn["tip_pose"](e, q[-1], ctx.com)
-    goal = SpatialGoal(tuple(tip[:3]), tuple(tip[3:]), position_tolerance=tolerance, angle_tolerance=tolerance)
-    return dataclasses.replace(ctx, scenario=dataclasses.replace(ctx.scenario, goal=goal))
+    """The kinked path's resampled points."""
+    return cosine_resample(kinked_path(ctx), POINTS)
 
 
 @pytest.mark.parametrize("tolerance", [0.05, 1e-4])
 @pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.5])
 def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, tolerance, extra):
-    at = _goal_at_the_end(ctx, kinked, tolerance)
+    at = goal_at_the_end(ctx, kinked, tolerance)
     at = dataclasses.replace(at, smoothing_checker=at.checker_at(extra))
     fast, fast_moves = _shortcut(at, kinked)
     slow, slow_moves = shortcut_reference(at, kinked)
@@ -60,7 +43,7 @@ def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, tolerance,
 
 def test_the_hinge_cases_keep_every_move_or_reject_some_for_the_tip_or_all(ctx, kinked):
     moves = {(tol, extra): shortcut_reference(dataclasses.replace(
-        _goal_at_the_end(ctx, kinked, tol), smoothing_checker=ctx.checker_at(extra)), kinked)[1]
+        goal_at_the_end(ctx, kinked, tol), smoothing_checker=ctx.checker_at(extra)), kinked)[1]
         for tol in (0.05, 1e-4) for extra in (0.0, 0.5)}
     assert 0 < moves[1e-4, 0.0] < moves[0.05, 0.0]
     assert moves[0.05, 0.5] == moves[1e-4, 0.5] == 0

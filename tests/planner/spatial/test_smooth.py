@@ -6,44 +6,26 @@ and softens the corners without leaving free space."""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from spatial_paths import POINTS, goal_at_the_end, kinked_path, smoothing_context
 
-from planner.model import load_model
-from planner.scenario_spatial import SpatialGoal, load_spatial_scenario
-from planner.spatial.context import SpatialContext
 from planner.spatial.smooth import round_spatial_corners, smooth_spatial
-
-HINGE = Path(__file__).resolve().parents[3] / "params" / "scenarios" / "spatial_hinge.toml"
-POINTS = 60
 
 
 @pytest.fixture(scope="module")
 def ctx():
-    sc = load_spatial_scenario(HINGE)
-    sc = dataclasses.replace(sc, settings=sc.settings.replace(smooth_points=POINTS, smooth_sweeps=5))
-    return SpatialContext.build(sc, load_model(sc.robot.path))
+    return smoothing_context()
 
 
 @pytest.fixture(scope="module")
 def kinked(ctx):
-    """A joint path from the start with a detour: 11 points on two straight legs."""
-    q1 = ctx.q0 + np.array([0.25, 0.2, -0.2, 0.25, 0.3, -0.2, 0.3])
-    mid = 0.5 * (ctx.q0 + q1) + np.array([0.15, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
-    return np.vstack([np.linspace(ctx.q0, mid, 6), np.linspace(mid, q1, 6)[1:]])
+    return kinked_path(ctx)
 
 
 def _length(q) -> float:
     return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
-
-
-def _goal_at_the_end(ctx, q, tolerance):
-    e = ctx.attitudes(q)[-1]
-    tip = ctx.model.fn["tip_pose"](e, q[-1], ctx.com)
-    goal = SpatialGoal(tuple(tip[:3]), tuple(tip[3:]), position_tolerance=tolerance, angle_tolerance=tolerance)
-    return dataclasses.replace(ctx, scenario=dataclasses.replace(ctx.scenario, goal=goal))
 
 
 def test_without_shortcutting_the_path_is_cosine_resampled(ctx, kinked):
@@ -68,7 +50,7 @@ def test_a_resampling_that_collides_everywhere_is_the_densest(ctx, kinked):
 
 @pytest.mark.parametrize("tolerance", [0.05, 1e-4])
 def test_shortcutting_shortens_the_path_within_the_tip_error_limits(ctx, kinked, tolerance):
-    at = _goal_at_the_end(ctx, kinked, tolerance)
+    at = goal_at_the_end(ctx, kinked, tolerance)
     out = smooth_spatial(at, kinked, smooth=True)
     assert out.moves > 0 and _length(out.points) < _length(out.resampled) - 1e-3
     np.testing.assert_array_equal(out.points[[0, -1]], out.resampled[[0, -1]])
@@ -84,8 +66,8 @@ def test_shortcutting_shortens_the_path_within_the_tip_error_limits(ctx, kinked,
 
 
 def test_a_looser_tolerance_lets_the_shortcut_go_further(ctx, kinked):
-    loose = smooth_spatial(_goal_at_the_end(ctx, kinked, 0.05), kinked, smooth=True)
-    tight = smooth_spatial(_goal_at_the_end(ctx, kinked, 1e-4), kinked, smooth=True)
+    loose = smooth_spatial(goal_at_the_end(ctx, kinked, 0.05), kinked, smooth=True)
+    tight = smooth_spatial(goal_at_the_end(ctx, kinked, 1e-4), kinked, smooth=True)
     assert _length(loose.points) < _length(tight.points)
     # Never shorter than the straight line from the start to the end.
     assert _length(loose.points) >= np.linalg.norm(kinked[-1] - kinked[0]) - 1e-12
@@ -94,12 +76,12 @@ def test_a_looser_tolerance_lets_the_shortcut_go_further(ctx, kinked):
 def test_no_sweeps_means_no_shortcutting(ctx, kinked):
     none = dataclasses.replace(ctx, scenario=dataclasses.replace(
         ctx.scenario, settings=ctx.settings.replace(smooth_sweeps=0)))
-    out = smooth_spatial(_goal_at_the_end(none, kinked, 0.05), kinked, smooth=True)
+    out = smooth_spatial(goal_at_the_end(none, kinked, 0.05), kinked, smooth=True)
     assert out.moves == 0 and out.points is out.resampled
 
 
 def test_corner_rounding_keeps_the_ends_and_softens_the_corners_in_free_space(ctx, kinked):
-    shortcut = smooth_spatial(_goal_at_the_end(ctx, kinked, 0.05), kinked, smooth=True).points
+    shortcut = smooth_spatial(goal_at_the_end(ctx, kinked, 0.05), kinked, smooth=True).points
     rounded, sweeps = round_spatial_corners(ctx, shortcut)
     assert rounded.shape == shortcut.shape and 1 <= sweeps <= ctx.settings.smooth_rounding_sweeps
     np.testing.assert_array_equal(rounded[[0, -1]], shortcut[[0, -1]])
