@@ -49,7 +49,7 @@ def kernel_sources(robot) -> list[Path]:
     if robot.kind == "planar":
         return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
                                             "lanes.c", "separation.c")]
-    return [KERNELS / "collision3d.c", KERNELS / "path3d.c"]
+    return [KERNELS / "collision3d.c", KERNELS / "path3d.c", KERNELS / "verify3d.c"]
 
 
 def flags() -> dict:
@@ -189,7 +189,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
 def build_stamp(robot, folder: Path) -> dict:
     sources = [*generated_sources(robot, folder), folder / f"{robot.c_name}.h", folder / "model_config.h",
                *kernel_sources(robot), KERNELS / "kernels.h", KERNELS / "lane_math.h", KERNELS / "lane_wide.h",
-               KERNELS / "numpy_sum.h", KERNELS / "shortcut_window.h"]
+               KERNELS / "numpy_sum.h", KERNELS / "shortcut_window.h", KERNELS / "dop853.h"]
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
             "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),

@@ -1,6 +1,7 @@
-"""Binding of the compiled verification integrator (``modelgen/kernels/verify.c``): the full
-(3+n) equations driven by the reduced inverse dynamics along a timed trajectory's spline,
-integrated by DOP853 in one call."""
+"""Binding of the compiled verification integrator (``modelgen/kernels/dop853.h``, with the
+right-hand side of ``verify.c`` for a planar robot and ``verify3d.c`` for a spatial one): the full
+equations driven by the reduced inverse dynamics along a timed trajectory's spline, integrated by
+DOP853 in one call."""
 from __future__ import annotations
 
 import ctypes
@@ -32,8 +33,8 @@ class FullMotion:
     """The full-equation states at the requested times, or why there are none."""
     success: bool
     message: str
-    Q: np.ndarray | None = None         # (T, 3 + n) coordinates (x_s, y_s, Θ, θ)
-    dQ: np.ndarray | None = None        # (T, 3 + n) their rates
+    Q: np.ndarray | None = None         # (T, 3 + n) coordinates (x_s, y_s, Θ, θ); spatial (T, 7 + n) (r₀, ε, q)
+    dQ: np.ndarray | None = None        # (T, 3 + n) their rates; spatial (T, 6 + n) (v₀, ω₀, q̇)
     nfev: int = 0                       # right-hand-side evaluations
     steps: int = 0                      # accepted steps
     rejected: int = 0                   # rejected steps
@@ -44,7 +45,7 @@ def _addr(a: np.ndarray) -> int:
 
 
 def has_verify_kernel(model: Model) -> bool:
-    """Whether the model's library has the compiled integrator (planar robots)."""
+    """Whether the model's library has the compiled integrator."""
     if model.lib is None:
         return False
     try:
@@ -69,21 +70,22 @@ def integrate_full(model: Model, spline: ClampedSpline, y0: np.ndarray, t_eval: 
                    rtol: float = 1e-10, atol: float = 1e-10, knot_stops: bool = True) -> FullMotion:
     """The full equations from the state y0 = (Q, dQ) at t_eval[0] to t_eval[-1], with the joint
     torques of the reduced inverse dynamics along ``spline``; states at every t_eval (``rtol``
-    at least :data:`MIN_RTOL`)."""
+    at least :data:`MIN_RTOL`).  Planar and spatial robots alike (the kernel is the model's)."""
     fn = model.lib[f"{model.robot.c_name}_simulate_full"]
     fn.argtypes = [_ll, _p, _p, _p, _ll, _p, _dbl, _dbl, _ll, ctypes.c_int, _p, _p]
     fn.restype = ctypes.c_int
-    n = model.n
+    # The state's parts: full_forward_dynamics's coordinates Q and rates dQ.
+    (_, nq), (_, nv) = model.fn["full_forward_dynamics"].inputs[:2]
     breaks, coeffs = joint_motion_coefficients(spline)
     y0 = np.ascontiguousarray(y0, dtype=float)
     t_eval = np.ascontiguousarray(t_eval, dtype=float)
-    if y0.shape != (2 * (n + 3),) or t_eval.ndim != 1 or len(t_eval) < 1 or np.any(np.diff(t_eval) < 0):
-        raise ValueError("integrate_full: y0 of 2(3+n) numbers and increasing t_eval expected")
-    out = np.empty((len(t_eval), 2 * (n + 3)))
+    if y0.shape != (nq + nv,) or t_eval.ndim != 1 or len(t_eval) < 1 or np.any(np.diff(t_eval) < 0):
+        raise ValueError(f"integrate_full: y0 of {nq + nv} numbers (Q, dQ) and increasing t_eval expected")
+    out = np.empty((len(t_eval), nq + nv))
     info = np.zeros(3, dtype=np.int64)
     rc = fn(len(breaks) - 1, _addr(breaks), _addr(coeffs), _addr(y0), len(t_eval), _addr(t_eval),
             max(float(rtol), MIN_RTOL), atol, MAX_STEPS, int(knot_stops), _addr(out), _addr(info))
     nfev, steps, rejected = (int(v) for v in info)
     if rc:
         return FullMotion(False, _message(rc), nfev=nfev, steps=steps, rejected=rejected)
-    return FullMotion(True, "", out[:, :n + 3], out[:, n + 3:], nfev, steps, rejected)
+    return FullMotion(True, "", out[:, :nq], out[:, nq:], nfev, steps, rejected)

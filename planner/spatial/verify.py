@@ -2,8 +2,8 @@
 
 The joint torques are the reduced model's inverse dynamics along the planned spline (the
 feed-forward the plan implies); the full equations — base position and attitude free, no
-momentum assumed — are integrated independently (SciPy DOP853, one integration per spline
-piece) from rest:
+momentum assumed — are integrated independently (DOP853: compiled, modelgen/kernels/verify3d.c,
+steps ending at the spline's knots; SciPy's one integration per piece is the oracle) from rest:
     ṙ₀ = R(ε) v₀,  ε̇ = ½ ε ⊗ (0, ω₀),  q̇ = dq,  (v̇₀, ω̇₀, q̈) = full_forward_dynamics(Q, dQ, u).
 A correct reduction reproduces the plan and keeps linear and angular momentum at zero and the
 system CoM where it was.
@@ -14,10 +14,11 @@ import numpy as np
 
 from ..model import Model
 from ..path.verify import judge
+from ..path.verify_kernel import FullMotion, has_verify_kernel, integrate_full
 from .quaternion import quat_angle, quat_rate, quat_rotate
 from .timing import SpatialTrajectory
 
-__all__ = ["simulate_full_spatial", "judge_spatial", "SPATIAL_TOLERANCES"]
+__all__ = ["simulate_full_spatial", "integrate_full_spatial_scipy", "judge_spatial", "SPATIAL_TOLERANCES"]
 
 SPATIAL_TOLERANCES = {
     "final_tip_deviation_m": 1e-3,          # the full equations' final tip position against the plan's
@@ -30,14 +31,16 @@ SPATIAL_TOLERANCES = {
 """What a verified spatial trajectory may deviate by on the full equations."""
 
 
-def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: float = 1e-10,
-                          atol: float = 1e-10) -> dict:
-    """The full equations driven by the plan's torques; the deviations and momenta (a dict)."""
+def integrate_full_spatial_scipy(model: Model, spline, y0: np.ndarray, t_eval: np.ndarray, rtol: float = 1e-10,
+                                 atol: float = 1e-10) -> FullMotion:
+    """What the compiled integrator (:func:`planner.path.verify_kernel.integrate_full`, the model's
+    ``verify3d.c``) computes, by SciPy's DOP853 with a Python right-hand side, one ``solve_ivp``
+    per piece of the spline: the oracle it is tested against."""
     # here: planner.api imports this module for planar users too, who need no SciPy
     from ..path.verify_reference import integrate_pieces, joint_motion
     n = model.n
     inverse, full_fd = model.fn["inverse_dynamics"], model.fn["full_forward_dynamics"]
-    motion, zero = joint_motion(traj.spline), np.zeros(3)
+    motion, zero = joint_motion(spline), np.zeros(3)
 
     def rhs(t, y):
         qd = motion(t)
@@ -46,12 +49,26 @@ def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: floa
         e = Q[3:7]
         return np.concatenate([quat_rotate(e, dQ[:3]), quat_rate(e, dQ[3:6]), dQ[6:], full_fd(Q, dQ, u, zero)])
 
-    y0 = np.concatenate([traj.sat_position[0], traj.attitude[0], traj.q[0], np.zeros(6 + n)])
-    # One integration per spline piece: the torque's derivative jumps at the knots.
-    ok, message, Y, nfev = integrate_pieces(rhs, traj.spline.x, y0, traj.t, rtol, atol)
+    ok, message, Y, nfev = integrate_pieces(rhs, spline.x, y0, t_eval, rtol, atol)
     if not ok:
-        return {"success": False, "message": message}
-    Q, dQ = np.ascontiguousarray(Y[:, :7 + n]), np.ascontiguousarray(Y[:, 7 + n:])
+        return FullMotion(False, message, nfev=nfev)
+    return FullMotion(True, "", Y[:, :7 + n], Y[:, 7 + n:], nfev)
+
+
+def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: float = 1e-10,
+                          atol: float = 1e-10, integrate=None) -> dict:
+    """The full equations driven by the plan's torques; the deviations and momenta (a dict).
+    ``integrate(model, spline, y0, t_eval, rtol, atol) -> FullMotion``: the integrator (default the
+    compiled one, SciPy's where the model has none)."""
+    if integrate is None:
+        integrate = integrate_full if has_verify_kernel(model) else integrate_full_spatial_scipy
+    n = model.n
+    y0 = np.concatenate([traj.sat_position[0], traj.attitude[0], traj.q[0], np.zeros(6 + n)])
+    motion = integrate(model, traj.spline, y0, traj.t, rtol, atol)
+    if not motion.success:
+        return {"success": False, "message": motion.message}
+    nfev = motion.nfev
+    Q, dQ = np.ascontiguousarray(motion.Q), np.ascontiguousarray(motion.dQ)
     e = Q[:, 3:7] / np.linalg.norm(Q[:, 3:7], axis=1, keepdims=True)
     momentum = model.fn["full_momentum"].batch(np.ascontiguousarray(Q), np.ascontiguousarray(dQ))
     com_drift = np.linalg.norm(model.fn["full_com"].batch(np.ascontiguousarray(Q)) - np.asarray(com), axis=1)

@@ -32,7 +32,7 @@ def test_kernel_sources_per_kind_exist_and_cover_every_kernel():
     planar, spatial = mc.kernel_sources(PLANAR), mc.kernel_sources(SPATIAL)
     assert [p.name for p in planar] == ["collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
                                         "lanes.c", "separation.c"]
-    assert [p.name for p in spatial] == ["collision3d.c", "path3d.c"]
+    assert [p.name for p in spatial] == ["collision3d.c", "path3d.c", "verify3d.c"]
     # No kernel file is left uncompiled by both kinds.
     assert {p.name for p in planar + spatial} == {p.name for p in mc.KERNELS.glob("*.c")}
 
@@ -81,7 +81,7 @@ def test_compile_into_builds_each_unit_at_its_level_and_stamps_the_sources(units
     want = {name: sha(units / name) for name in ("x.c", "x_verify.c", "x_other.c", "x.h")}
     assert stamp["sources_sha256"] == want | {name: sha(mc.KERNELS / name) for name in ("kernels.h", "lane_math.h",
                                                                                      "lane_wide.h", "numpy_sum.h",
-                                                                                     "shortcut_window.h")}
+                                                                                     "shortcut_window.h", "dop853.h")}
     # Nothing else is left in build/: the objects' temporary folder and the stamp's temporary are gone.
     assert sorted(p.name for p in lib.parent.iterdir()) == ["libx.so", "stamp.json"]
 

@@ -54,7 +54,7 @@ def test_bad_arguments_are_refused(setup):
     traj = _timed(setup, [q0, q0 + 0.1])
     y0 = initial_full_state(traj, model.n)
     for bad_y0, t_eval in ((y0[:-1], traj.t), (y0, traj.t[::-1]), (y0, np.zeros(0)), (y0, traj.t[None, :])):
-        with pytest.raises(ValueError, match="y0 of 2\\(3\\+n\\) numbers and increasing t_eval"):
+        with pytest.raises(ValueError, match=f"y0 of {2 * (3 + model.n)} numbers \\(Q, dQ\\) and increasing t_eval"):
             integrate_full(model, traj.spline, bad_y0, t_eval)
 
 

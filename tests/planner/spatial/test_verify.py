@@ -1,7 +1,7 @@
 """planner.spatial.verify: a consistent timed plan (the Panda of spatial-hinge, a straight 4 s joint move)
 reproduced on the full (6+n) equations with momentum and CoM conserved; planned satellite positions,
-attitudes or joints that the full equations do not follow fail the verification by name; the judge
-against the tolerances of docs/design.md 11.5."""
+attitudes or joints that the full equations do not follow fail the verification by name; the compiled
+integration against SciPy's; the judge against the tolerances of docs/design.md 11.5."""
 from __future__ import annotations
 
 import dataclasses
@@ -117,3 +117,21 @@ def test_judge_weighs_the_momenta_against_their_own_scales():
     assert passed is False and failures == ["max_linear_momentum 2e-06 > 1e-06 x 1"]
     assert judge_spatial({"success": False, "message": "skipped"}) == (None, [])
     assert judge_spatial({"success": False, "message": "step size too small"}) == (False, ["step size too small"])
+
+
+def test_the_compiled_integration_gives_scipys_figures(setup, figures):
+    """The default integrator is the model's compiled DOP853 (verify3d.c); SciPy's, one solve_ivp
+    per spline piece with the Python right-hand side, is its oracle: the same figures within the
+    integrations' own errors."""
+    from planner.path.verify_kernel import has_verify_kernel
+    from planner.spatial.verify import integrate_full_spatial_scipy
+    model, com, traj = setup
+    assert has_verify_kernel(model)
+    slow = simulate_full_spatial(model, com, traj, integrate=integrate_full_spatial_scipy)
+    for key in ("max_joint_deviation_rad", "max_attitude_deviation_rad", "max_sat_position_deviation_m",
+                "final_tip_deviation_m", "final_tip_angle_deviation_rad", "max_com_drift_m"):
+        assert abs(figures[key] - slow[key]) < 1e-9, (key, figures[key], slow[key])
+    for key, scale in (("max_linear_momentum", "linear_momentum_scale"), ("max_angular_momentum", "momentum_scale")):
+        assert figures[key] < 1e-7 * figures[scale] and slow[key] < 1e-7 * slow[scale]
+    np.testing.assert_allclose(figures["final_tip"], slow["final_tip"], atol=1e-9)
+    assert figures["rhs_evaluations"] > 0 and slow["rhs_evaluations"] > 0
