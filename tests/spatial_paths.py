@@ -29,10 +29,14 @@ def kinked_path(ctx) -> np.ndarray:
     return np.vstack([np.linspace(ctx.q0, mid, 6), np.linspace(mid, q1, 6)[1:]])
 
 
-def goal_at_the_end(ctx, q, tolerance):
-    """The context with its goal at the tip pose that q's end reaches, within ``tolerance``."""
+def goal_at_the_end(ctx, q, tolerance, angle_tolerance=None, max_tilt=None):
+    """The context with its goal at the tip pose that q's end reaches, within ``tolerance`` (m, and
+    rad unless ``angle_tolerance`` is given), the tilt bound ``max_tilt`` (default the goal's)."""
     from planner.scenario_spatial import SpatialGoal
     e = ctx.attitudes(q)[-1]
     tip = ctx.model.fn["tip_pose"](e, q[-1], ctx.com)
-    goal = SpatialGoal(tuple(tip[:3]), tuple(tip[3:]), position_tolerance=tolerance, angle_tolerance=tolerance)
+    goal = SpatialGoal(tuple(tip[:3]), tuple(tip[3:]), position_tolerance=tolerance,
+                       angle_tolerance=tolerance if angle_tolerance is None else angle_tolerance)
+    if max_tilt is not None:
+        goal = dataclasses.replace(goal, satellite_max_tilt=max_tilt)
     return dataclasses.replace(ctx, scenario=dataclasses.replace(ctx.scenario, goal=goal))

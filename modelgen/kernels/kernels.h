@@ -1,5 +1,5 @@
-/* Declarations shared by the hand-written kernels (collision.c, search.c, shoot.c, lanes.c, separation.c,
-   collision3d.c).
+/* Declarations shared by the hand-written kernels (collision.c, search.c, verify.c, postprocess.c, shoot.c,
+   lanes.c, separation.c; collision3d.c, path3d.c, verify3d.c).
    Included after the generated model_config.h, which defines SR_FN(kind) (the robot's function
    names), SR_SZ(kind, what) (their work-array sizes), SR_NJ, SR_SUBSTEPS, SR_LANES and
    SR_HAS_LANES (lanes.c). */

@@ -99,18 +99,13 @@ static int s3_valid(const s3_checker* C, const double* cfg) {
    its first configuration (unless first is 0), then each segment's interpolations at the
    stretch's subdivision (slerp_steps for the attitude: normalised linear interpolation, b's sign
    flipped onto a's hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is
-   NaN (NumPy would not convert the subdivision to an integer either). */
+   NaN: SpatialContext.dense computes the subdivision before anything is checked, and NumPy does
+   not convert a NaN one to an integer. */
 static int s3_valid_path(const s3_checker* C, const double* e, const double* q, long long a, long long b,
                          int first) {
   double cfg[NC], largest = 0.0, m_real;
   long long k;
-  int m, j, c, ok;
-  if (first) {
-    memcpy(cfg, e + a * 4, 4 * sizeof(double));
-    memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
-    if ((ok = s3_valid(C, cfg)) != 1) return ok;
-  }
-  if (b - a < 2) return 1;
+  int m = 0, j, c, ok;
   for (k = a; k + 1 < b; ++k) {
     double step = s3_angle(e + k * 4, e + (k + 1) * 4), joint = 0.0;
     for (c = 0; c < NJ; ++c) {
@@ -120,9 +115,16 @@ static int s3_valid_path(const s3_checker* C, const double* e, const double* q, 
     step = joint > step || joint != joint ? joint : step;    /* np.maximum */
     largest = step > largest || step != step ? step : largest;
   }
-  m_real = ceil(largest / C->resolution);
-  if (m_real != m_real) return -2;
-  m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
+  if (b - a >= 2) {
+    m_real = ceil(largest / C->resolution);
+    if (m_real != m_real) return -2;
+    m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
+  }
+  if (first) {
+    memcpy(cfg, e + a * 4, 4 * sizeof(double));
+    memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
+    if ((ok = s3_valid(C, cfg)) != 1) return ok;
+  }
   for (k = a; k + 1 < b; ++k) {
     const double *ea = e + k * 4, *qa = q + k * NJ, *qb = q + (k + 1) * NJ;
     double eb[4], prod[4];

@@ -60,6 +60,8 @@ class SpatialPathKernel:
                                    f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
         self.model, self.n = model, model.n
         self._com = np.ascontiguousarray(com, dtype=float)
+        if self._com.shape != (3,):
+            raise ValueError(f"SpatialPathKernel: a CoM of 3 numbers expected, got shape {self._com.shape}")
         self._arrays = a = checker.kernel_arrays()               # kept alive: the struct points into them
         self._checker = _Checker(
             com=_addr(self._com), limits=_addr(a["limits"]), radius=_addr(a["radius"]), boxes=_addr(a["boxes"]),
@@ -95,6 +97,9 @@ class SpatialPathKernel:
         K, n = q.shape
         if n != self.n or e.shape != (K, 4):
             raise ValueError("shortcut: points (K, n) and their K attitudes (K, 4) expected")
+        for name, size in (("goal_position", 3), ("goal_quat", 4), ("e0", 4)):
+            if len(getattr(limits, name)) != size:
+                raise ValueError(f"shortcut: limits.{name} of {size} numbers expected")
         params = _Shortcut(goal_position=(_dbl * 3)(*limits.goal_position), goal_quat=(_dbl * 4)(*limits.goal_quat),
                            e0=(_dbl * 4)(*limits.e0), position_limit=limits.position_limit,
                            angle_limit=limits.angle_limit, tilt_limit=limits.tilt_limit, window=int(window),

@@ -54,21 +54,24 @@ def _window(ctx: SpatialContext, points: np.ndarray) -> tuple[int, int]:
     return s.smooth_window * dense, dense
 
 
-def _shortcut(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:
+def _shortcut(ctx: SpatialContext, points: np.ndarray,
+              limits: SpatialShortcutLimits | None = None) -> tuple[np.ndarray, int]:
     """Shortcutting at the smoothing margin (:func:`shortcut_reference`) in one compiled call."""
     e = ctx.attitudes(points)
     window, stride = _window(ctx, points)
-    return ctx.path_kernel(ctx.smoothing_checker).shortcut(points, e, _limits(ctx, ctx.tip_errors(e[-1], points[-1])),
-                                                           window, ctx.settings.smooth_sweeps, stride)
+    limits = limits or _limits(ctx, ctx.tip_errors(e[-1], points[-1]))
+    return ctx.path_kernel(ctx.smoothing_checker).shortcut(points, e, limits, window, ctx.settings.smooth_sweeps,
+                                                           stride)
 
 
-def shortcut_reference(ctx: SpatialContext, points: np.ndarray) -> tuple[np.ndarray, int]:
+def shortcut_reference(ctx: SpatialContext, points: np.ndarray,
+                       limits: SpatialShortcutLimits | None = None) -> tuple[np.ndarray, int]:
     """Shortcutting at the smoothing margin that keeps the final tip and the tilt within
-    :func:`_limits`: a move changes the attitude, so the final tip pose, too.  The statement the
-    compiled shortcut (``modelgen/kernels/path3d.c``) is tested against."""
+    ``limits`` (default :func:`_limits`): a move changes the attitude, so the final tip pose, too.
+    The statement the compiled shortcut (``modelgen/kernels/path3d.c``) is tested against."""
     increment = ctx.model.fn["attitude_increment"]
     state = {"e": ctx.attitudes(points)}
-    limits = _limits(ctx, ctx.tip_errors(state["e"][-1], points[-1]))
+    limits = limits or _limits(ctx, ctx.tip_errors(state["e"][-1], points[-1]))
 
     def acceptable(candidate, i, j):
         # Only segments i..j moved; every later attitude turns by the same rotation, on the left

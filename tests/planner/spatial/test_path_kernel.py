@@ -1,11 +1,12 @@
 """planner.spatial.path_kernel (modelgen/kernels/path3d.c) against the statements it compiles.
 The shortcutting against planner.spatial.smooth.shortcut_reference, on spatial-hinge's Panda: a kinked
-joint path from the start (60 resampled points, 5 sweeps), the goal at its end within a loose and a
-tight tolerance (the tight one rejects moves for the tip error) and checkers at growing margins (the
-path's own limit, just past it, and one that rejects every move): the same moves and the same points
-to the last bit; the same on a real plan's path (spatial-handle, where moves are also rejected for
-collisions).  The dense check against SpatialContext.valid_path on stretches of the path, with and
-without their first point.  A NaN path and a wrong shape are refused."""
+joint path from the start (60 resampled points, 5 sweeps), the goal at its end within loose and tight
+tolerances (each of the position, angle and tilt limits rejecting moves), a fine resolution, and
+checkers at growing margins (the path's own limit, just past it, and one that rejects every move):
+the same moves and the same points to the last bit; the same on a real plan's path (spatial-handle,
+where moves are also rejected for collisions).  The dense check against SpatialContext.valid_path
+on stretches of the path, with and without their first point.  A NaN path (found before any
+check, as NumPy does) and a wrong shape are refused."""
 from __future__ import annotations
 
 import dataclasses
@@ -16,7 +17,7 @@ from spatial_paths import POINTS, goal_at_the_end, kinked_path, smoothing_contex
 
 from planner.path.smooth import cosine_resample
 from planner.spatial.path_kernel import SpatialShortcutLimits
-from planner.spatial.smooth import _shortcut, shortcut_reference
+from planner.spatial.smooth import _limits, _shortcut, shortcut_reference
 
 
 @pytest.fixture(scope="module")
@@ -30,23 +31,49 @@ def kinked(ctx):
     return cosine_resample(kinked_path(ctx), POINTS)
 
 
-@pytest.mark.parametrize("tolerance", [0.05, 1e-4])
-@pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.5])
-def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, tolerance, extra):
-    at = goal_at_the_end(ctx, kinked, tolerance)
+# (position tolerance, angle tolerance, the tilt limit's fraction of the unsmoothed tilt, resolution):
+# loose; tight (the position limit rejects); the angle limit alone tight; the tilt limit below the
+# path's own (moves must lower it); a fine resolution (segments subdivided up to the 64 times the
+# dense check allows).
+CASES = {"loose": (0.05, 0.05, None, None), "tight": (1e-4, 1e-4, None, None),
+         "tight-angle": (0.05, 1e-5, None, None), "tight-tilt": (0.05, 0.05, 0.999, None),
+         "fine": (0.05, 0.05, None, 1e-4)}
+
+
+def _case(ctx, kinked, name, extra):
+    """(the context, the shortcut's limits) of a case."""
+    pos, ang, tilt, resolution = CASES[name]
+    at = goal_at_the_end(ctx, kinked, pos, ang)
     at = dataclasses.replace(at, smoothing_checker=at.checker_at(extra))
-    fast, fast_moves = _shortcut(at, kinked)
-    slow, slow_moves = shortcut_reference(at, kinked)
+    if resolution is not None:
+        at = dataclasses.replace(at, resolution=resolution)
+    limits = _limits(at, at.path_errors(kinked))
+    if tilt is not None:
+        limits = dataclasses.replace(limits, tilt_limit=tilt * at.path_errors(kinked).satellite_tilt_rad)
+    return at, limits
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.5])
+def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, name, extra):
+    at, limits = _case(ctx, kinked, name, extra)
+    fast, fast_moves = _shortcut(at, kinked, limits)
+    slow, slow_moves = shortcut_reference(at, kinked, limits)
     assert fast_moves == slow_moves
     np.testing.assert_array_equal(fast, slow)
 
 
-def test_the_hinge_cases_keep_every_move_or_reject_some_for_the_tip_or_all(ctx, kinked):
-    moves = {(tol, extra): shortcut_reference(dataclasses.replace(
-        goal_at_the_end(ctx, kinked, tol), smoothing_checker=ctx.checker_at(extra)), kinked)[1]
-        for tol in (0.05, 1e-4) for extra in (0.0, 0.5)}
-    assert 0 < moves[1e-4, 0.0] < moves[0.05, 0.0]
-    assert moves[0.05, 0.5] == moves[1e-4, 0.5] == 0
+def test_the_hinge_cases_keep_every_move_or_reject_some_for_each_limit_or_all(ctx, kinked):
+    moves = {}
+    for name in CASES:
+        for extra in (0.0, 0.5):
+            at, limits = _case(ctx, kinked, name, extra)
+            moves[name, extra] = shortcut_reference(at, kinked, limits)[1]
+    for name in ("tight", "tight-angle", "tight-tilt"):
+        assert 0 <= moves[name, 0.0] < moves["loose", 0.0], name
+    assert all(moves[name, 0.5] == 0 for name in CASES)
+    fine, _ = _case(ctx, kinked, "fine", 0.0)
+    assert fine._steps(fine.configs(kinked)[:-1], fine.configs(kinked)[1:]) == 64
 
 
 class _CountingChecker:
@@ -83,22 +110,28 @@ def test_a_nan_path_and_a_wrong_shape_are_refused(ctx, kinked):
     limits = SpatialShortcutLimits(tuple(ctx.goal.tip_position), tuple(ctx.goal.tip_quat), tuple(ctx.e0), 1.0, 1.0, 1.0)
     bad = kinked.copy()
     bad[30, 2] = np.nan
-    kernel = ctx.path_kernel(ctx.checker_at(0.0))
-    with pytest.raises(ValueError, match="NaN"):
-        kernel.shortcut(bad, ctx.attitudes(bad), limits, 10, 2)
-    with pytest.raises(ValueError, match="NaN"):
-        kernel.valid_path(ctx.configs(bad))
+    for extra in (0.0, 0.5):            # at 0.5 every configuration is invalid: NaN is found first all the same
+        kernel = ctx.path_kernel(ctx.checker_at(extra))
+        with pytest.raises(ValueError, match="NaN"):
+            kernel.shortcut(bad, ctx.attitudes(bad), limits, 10, 2)
+        with pytest.raises(ValueError, match="NaN"):
+            kernel.valid_path(ctx.configs(bad))
+        with pytest.raises(ValueError, match="NaN"):
+            kernel.valid_path(ctx.configs(bad), skip_first=True)
     with pytest.raises(ValueError, match="attitudes"):
         kernel.shortcut(kinked, e[:-1], limits, 10, 2)
     with pytest.raises(ValueError, match="expected"):
         kernel.valid_path(kinked)
 
 
+@pytest.mark.parametrize("resolution", [None, 1e-4])
 @pytest.mark.parametrize("extra", [0.0, 0.105, 0.106, 0.12])
-def test_the_compiled_path_check_is_valid_path(ctx, kinked, extra):
+def test_the_compiled_path_check_is_valid_path(ctx, kinked, extra, resolution):
     # Whole paths, stretches of them, single points and edges without their first point, at margins
-    # around the kinked path's own: the verdicts of SpatialContext.valid_path (of the dense rows
-    # after the first, for an edge).
+    # around the kinked path's own, at the context's resolution and a fine one (64 subdivisions):
+    # the verdicts of SpatialContext.valid_path (of the dense rows after the first, for an edge).
+    if resolution is not None:
+        ctx = dataclasses.replace(ctx, resolution=resolution)
     checker = ctx.checker_at(extra)
     kernel = ctx.path_kernel(checker)
     configs = ctx.configs(kinked)
