@@ -1,5 +1,5 @@
-/* Spatial path operations in compiled calls (docs/design.md, 11.4): the dense check of a path
-   (the search's edges) and the shortcutting of a joint path, all sweeps in one call.  Their Python
+/* Spatial path operations in compiled calls: the dense check of a path (the search's edges,
+   docs/design.md 11.3) and the shortcutting of a joint path, all sweeps in one call (11.4).  Their Python
    statements are SpatialContext.valid_path and planner/path/smooth.py's shortcut with the
    acceptance test of planner/spatial/smooth.py (shortcut_reference), the references they are
    tested against; these make the same decisions on the same numbers:

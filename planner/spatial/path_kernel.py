@@ -59,7 +59,8 @@ class SpatialPathKernel:
                 raise RuntimeError(f"{model.library}: the spatial path kernel's {struct.__name__} has {size} bytes, "
                                    f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
         self.model, self.n = model, model.n
-        self._com = np.ascontiguousarray(com, dtype=float)
+        self._com = np.array(com, dtype=float)          # a copy: the cache's key is its bytes
+        self._com.flags.writeable = False
         if self._com.shape != (3,):
             raise ValueError(f"SpatialPathKernel: a CoM of 3 numbers expected, got shape {self._com.shape}")
         self._arrays = a = checker.kernel_arrays()               # kept alive: the struct points into them

@@ -42,6 +42,17 @@ class CompiledSpatialChecker:
         self._sat = _box_rows(reference.sat_boxes)
         self._pairs = np.ascontiguousarray(np.reshape(reference.pairs, (-1, 2)), dtype=np.int64)
 
+    def _arguments(self, configs, com) -> tuple[np.ndarray, np.ndarray]:
+        """Configuration rows (..., 4 + n) as a contiguous (N, 4 + n) array and the CoM (3,), checked:
+        the kernel reads that many numbers."""
+        cfg = np.ascontiguousarray(configs, dtype=np.float64)
+        com = np.ascontiguousarray(com, dtype=np.float64)
+        if cfg.ndim < 1 or cfg.shape[-1] != 4 + self.n:
+            raise ValueError(f"configurations (ε, q) of {4 + self.n} numbers each expected, got shape {cfg.shape}")
+        if com.shape != (3,):
+            raise ValueError(f"a system CoM of 3 numbers expected, got shape {com.shape}")
+        return cfg.reshape(-1, 4 + self.n), com
+
     def kernel_arrays(self) -> dict:
         """The arrays the kernel reads (limits, radii, obstacle boxes and spheres, satellite boxes,
         checked pairs), for other kernels that check configurations with it (path3d.c)."""
@@ -51,9 +62,8 @@ class CompiledSpatialChecker:
     def clearances(self, configs: np.ndarray, com) -> np.ndarray:
         """(N,) the least clearance of each configuration (ε, q) to the obstacles and of links 2..n
         to the satellite's boxes, radii subtracted (+inf if there is nothing to be clear of): the
-        reference's distances of those kinds, minimised, within about 1e-15 m."""
-        cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, 4 + self.n)
-        com = np.ascontiguousarray(com, dtype=np.float64)
+        reference's distances of those kinds, minimised, within 1e-13 m (tested)."""
+        cfg, com = self._arguments(configs, com)
         out = np.empty(len(cfg))
         addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
         if len(cfg) and self._clearance(len(cfg), addr(cfg), addr(com), addr(self._radius), addr(self._boxes),
@@ -64,8 +74,7 @@ class CompiledSpatialChecker:
 
     def valid_configs(self, configs: np.ndarray, com) -> np.ndarray:
         """(N,) bool of configuration rows (ε, q), shape (N, 4 + n), system CoM ``com``."""
-        cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, 4 + self.n)
-        com = np.ascontiguousarray(com, dtype=np.float64)
+        cfg, com = self._arguments(configs, com)
         out = np.empty(len(cfg))
         addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
         if self._fn(len(cfg), addr(cfg), addr(com), addr(self._limits), addr(self._radius),

@@ -131,3 +131,16 @@ def test_compiled_clearances_are_the_references_least_distances(panda, seed):
     bad[1, 5] = np.nan
     out = CompiledSpatialChecker(sm.model, reference).clearances(bad, com)
     assert np.isfinite(out[0]) and np.isnan(out[1])
+
+
+def test_wrong_shapes_are_refused(panda):
+    robot, sm = panda
+    com = sm.system_com(np.array([1.0, 0, 0, 0]), np.zeros(robot.n))
+    compiled = CompiledSpatialChecker(sm.model, SpatialChecker(robot, [], 0.02, []))
+    rows = np.tile(np.r_[1.0, 0, 0, 0, np.zeros(robot.n)], (3, 1))
+    for method in (compiled.valid_configs, compiled.clearances):
+        with pytest.raises(ValueError, match="CoM of 3 numbers"):
+            method(rows, com[:2])
+        with pytest.raises(ValueError, match=f"{4 + robot.n} numbers each"):
+            method(rows[:, :-1], com)
+    assert compiled.valid_configs(rows.reshape(3, 1, -1), com).shape == (3,)      # leading axes are rows
