@@ -1,8 +1,9 @@
 /* Hairer's DOP853 with the step-size control, the initial step and the dense output of SciPy's
    solve_ivp(method="DOP853") (scipy/integrate/_ivp/dop853_coefficients.py and dop853.py), shared
    by the verifications of planar (verify.c) and spatial robots (verify3d.c), each one call.  The
-   includer defines NY (the state's size) and NM (3 NJ: q, dq, ddq of the reference motion), then
-   vf_rhs(m, t, y, f), the right-hand side, after including this.  It exports SR_FN(simulate_full).
+   includer defines NQ (the coordinates' size), NY (the state's) and NM (3 NJ: q, dq, ddq of the
+   reference motion), then vf_rhs(m, t, y, f), the right-hand side, after including this: its
+   dynamics part is vf_dynamics.  It exports SR_FN(simulate_full).
 
    The reference motion is a piecewise cubic given by its coefficients (the timing's clamped
    spline: q, dq and ddq per piece).  One difference from SciPy, on request (knot_stops): no step
@@ -83,6 +84,32 @@ static void vf_motion_at(const vf_motion* m, double t, double* motion) {
     const double* c = m->coeffs + k * NM + j;
     motion[j] = ((c[0] * s + c[stride]) * s + c[2 * stride]) * s + c[3 * stride];
   }
+}
+
+/* Work arrays large enough for both generated functions a right-hand side calls. */
+#define VF_W SR_MAX(SR_SZ(inverse_dynamics, W), SR_SZ(full_forward_dynamics, W))
+#define VF_IW SR_MAX(SR_SZ(inverse_dynamics, IW), SR_SZ(full_forward_dynamics, IW))
+#define VF_ARG SR_MAX(SR_MAX(SR_SZ(inverse_dynamics, ARG), SR_SZ(full_forward_dynamics, ARG)), 4)
+#define VF_RES SR_MAX(SR_MAX(SR_SZ(inverse_dynamics, RES), SR_SZ(full_forward_dynamics, RES)), 1)
+
+/* ddQ = full_forward_dynamics(y's Q, y's dQ, u(t), no field) into f[NQ..], u = the reduced model's
+   inverse dynamics along the reference motion at t; the right-hand sides' common part (the
+   includer defines NQ, the coordinates' size).  A generated function's failure sets m->failed. */
+static void vf_dynamics(vf_motion* m, double t, const double* y, double* f) {
+  double motion[NM], u[NJ], zero[3] = {0.0, 0.0, 0.0};
+  casadi_real w[VF_W > 0 ? VF_W : 1];
+  casadi_int iw[VF_IW > 0 ? VF_IW : 1];
+  const casadi_real* arg[VF_ARG];
+  casadi_real* res[VF_RES];
+  int i;
+  vf_motion_at(m, t, motion);
+  for (i = 0; i < VF_ARG; ++i) arg[i] = 0;
+  for (i = 0; i < VF_RES; ++i) res[i] = 0;
+  arg[0] = motion; arg[1] = motion + NJ; arg[2] = motion + 2 * NJ; res[0] = u;
+  if (SR_FN(inverse_dynamics)(arg, res, iw, w, 0)) m->failed = 1;
+  arg[0] = y; arg[1] = y + NQ; arg[2] = u; arg[3] = zero; res[0] = f + NQ;
+  if (SR_FN(full_forward_dynamics)(arg, res, iw, w, 0)) m->failed = 1;
+  m->nfev++;
 }
 
 static double vf_rms(const double* x) {

@@ -27,6 +27,7 @@
 #define NJ SR_NJ
 #define NC (4 + NJ)                 /* configuration (ε, q) */
 #include "shortcut_window.h"
+#include "quaternion.h"
 #define S3_MAXSUB 64                /* most interpolations of a segment (SpatialContext._steps) */
 
 #define S3_W SR_MAX(SR_SZ(attitude_increment, W), SR_SZ(tip_pose, W))
@@ -61,15 +62,6 @@ SR_EXPORT void SR_FN(path3d_struct_sizes)(long long* sizes) {
   sizes[1] = (long long)sizeof(s3_shortcut);
 }
 
-/* quat_mul: the Hamilton product a ⊗ b, each component summed left to right as NumPy does. */
-static void s3_mul(const double* a, const double* b, double* out) {
-  double w1 = a[0], x1 = a[1], y1 = a[2], z1 = a[3], w2 = b[0], x2 = b[1], y2 = b[2], z2 = b[3];
-  out[0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2;
-  out[1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2;
-  out[2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2;
-  out[3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2;
-}
-
 /* v / np.linalg.norm(v) of a quaternion, in place. */
 static void s3_normalise(double* v) {
   double sq[4], n;
@@ -83,7 +75,7 @@ static void s3_normalise(double* v) {
 static double s3_angle(const double* a, const double* b) {
   double conj[4] = {a[0], -a[1], -a[2], -a[3]}, rel[4], sq[3];
   int k;
-  s3_mul(conj, b, rel);
+  q_mul(conj, b, rel);
   for (k = 0; k < 3; ++k) sq[k] = rel[1 + k] * rel[1 + k];
   return 2.0 * atan2(sqrt(pp_sum(sq, 3, 1)), fabs(rel[0]));
 }
@@ -185,13 +177,13 @@ static void s3_cumprod(const double* start, double* inc, long long count, double
   for (d = 1; d < count; d *= 2)
     for (k = count - 1; k >= d; --k) {          /* downwards: inc[k - d] is still the last step's */
       double p[4];
-      s3_mul(inc + (k - d) * 4, inc + k * 4, p);
+      q_mul(inc + (k - d) * 4, inc + k * 4, p);
       memcpy(inc + k * 4, p, sizeof p);
     }
-  s3_mul(start, one, out);
+  q_mul(start, one, out);
   s3_normalise(out);
   for (k = 0; k < count; ++k) {
-    s3_mul(start, inc + k * 4, out + (k + 1) * 4);
+    q_mul(start, inc + k * 4, out + (k + 1) * 4);
     s3_normalise(out + (k + 1) * 4);
   }
 }
@@ -219,9 +211,9 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
   memcpy(e_new, e, (size_t)(i * 4) * sizeof(double));
   s3_cumprod(e + i * 4, inc, j - i, e_new + i * 4);
   conj[0] = e[j * 4]; conj[1] = -e[j * 4 + 1]; conj[2] = -e[j * 4 + 2]; conj[3] = -e[j * 4 + 3];
-  s3_mul(e_new + j * 4, conj, turn);
+  q_mul(e_new + j * 4, conj, turn);
   for (k = j + 1; k < K; ++k) {
-    s3_mul(turn, e + k * 4, e_new + k * 4);
+    q_mul(turn, e + k * 4, e_new + k * 4);
     s3_normalise(e_new + k * 4);                /* no drift over many moves */
   }
   if (s3_tip_errors(C, S, e_new + (K - 1) * 4, cand + (K - 1) * NJ, &pos, &ang, &tilt)) return -1;

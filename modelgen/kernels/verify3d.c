@@ -24,45 +24,22 @@
 
 #include "dop853.h"
 
-#define V3_W SR_MAX(SR_SZ(inverse_dynamics, W), SR_SZ(full_forward_dynamics, W))
-#define V3_IW SR_MAX(SR_SZ(inverse_dynamics, IW), SR_SZ(full_forward_dynamics, IW))
-#define V3_ARG SR_MAX(SR_MAX(SR_SZ(inverse_dynamics, ARG), SR_SZ(full_forward_dynamics, ARG)), 4)
-#define V3_RES SR_MAX(SR_MAX(SR_SZ(inverse_dynamics, RES), SR_SZ(full_forward_dynamics, RES)), 1)
-
-/* quat_mul: a ⊗ b, each component summed left to right as NumPy does. */
-static void v3_mul(const double* a, const double* b, double* out) {
-  double w1 = a[0], x1 = a[1], y1 = a[2], z1 = a[3], w2 = b[0], x2 = b[1], y2 = b[2], z2 = b[3];
-  out[0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2;
-  out[1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2;
-  out[2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2;
-  out[3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2;
-}
+#include "quaternion.h"
 
 static void vf_rhs(vf_motion* m, double t, const double* y, double* f) {
-  double motion[NM], u[NJ], zero[3] = {0.0, 0.0, 0.0}, p[4], ep[4], conj[4], rot[4], w[4];
-  casadi_real work[V3_W > 0 ? V3_W : 1];
-  casadi_int iw[V3_IW > 0 ? V3_IW : 1];
-  const casadi_real* arg[V3_ARG];
-  casadi_real* res[V3_RES];
+  double p[4], ep[4], conj[4], rot[4], w[4];
   const double *e = y + 3, *dQ = y + NQ;
   int i;
-  vf_motion_at(m, t, motion);
-  for (i = 0; i < V3_ARG; ++i) arg[i] = 0;
-  for (i = 0; i < V3_RES; ++i) res[i] = 0;
-  arg[0] = motion; arg[1] = motion + NJ; arg[2] = motion + 2 * NJ; res[0] = u;
-  if (SR_FN(inverse_dynamics)(arg, res, iw, work, 0)) m->failed = 1;
-  arg[0] = y; arg[1] = dQ; arg[2] = u; arg[3] = zero; res[0] = f + NQ;
-  if (SR_FN(full_forward_dynamics)(arg, res, iw, work, 0)) m->failed = 1;
+  vf_dynamics(m, t, y, f);
   /* quat_rotate(ε, v₀) = (ε ⊗ (0, v₀) ⊗ ε*)[1:] */
   p[0] = 0.0; p[1] = dQ[0]; p[2] = dQ[1]; p[3] = dQ[2];
   conj[0] = e[0]; conj[1] = -e[1]; conj[2] = -e[2]; conj[3] = -e[3];
-  v3_mul(e, p, ep);
-  v3_mul(ep, conj, rot);
+  q_mul(e, p, ep);
+  q_mul(ep, conj, rot);
   for (i = 0; i < 3; ++i) f[i] = rot[1 + i];
   /* quat_rate(ε, ω₀) = ½ ε ⊗ (0, ω₀) */
   p[1] = dQ[3]; p[2] = dQ[4]; p[3] = dQ[5];
-  v3_mul(e, p, w);
+  q_mul(e, p, w);
   for (i = 0; i < 4; ++i) f[3 + i] = 0.5 * w[i];
   for (i = 0; i < NJ; ++i) f[7 + i] = dQ[6 + i];
-  m->nfev++;
 }

@@ -81,7 +81,8 @@ def test_compile_into_builds_each_unit_at_its_level_and_stamps_the_sources(units
     want = {name: sha(units / name) for name in ("x.c", "x_verify.c", "x_other.c", "x.h")}
     assert stamp["sources_sha256"] == want | {name: sha(mc.KERNELS / name) for name in ("kernels.h", "lane_math.h",
                                                                                      "lane_wide.h", "numpy_sum.h",
-                                                                                     "shortcut_window.h", "dop853.h")}
+                                                                                     "shortcut_window.h", "dop853.h",
+                                                                                     "quaternion.h")}
     # Nothing else is left in build/: the objects' temporary folder and the stamp's temporary are gone.
     assert sorted(p.name for p in lib.parent.iterdir()) == ["libx.so", "stamp.json"]
 
