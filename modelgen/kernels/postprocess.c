@@ -87,21 +87,22 @@ static void pp_interpolate(double* cfg, double sat, const double* q, const doubl
 }
 
 /* The subdivision of consecutive configurations rows[a..b) (sat, q in separate arrays): the
-   largest coordinate step over resolution, rounded up, within [1, PP_MAXSUB]. */
+   largest coordinate step over resolution, rounded up, within [1, PP_MAXSUB]; -1 if a step is
+   NaN (EdgeValidator's NumPy max is NaN then, and it does not convert it to an integer). */
 static int pp_subdivisions(const pp_checker* P, const double* sat, const double* q, long long a, long long b) {
   double largest = 0.0, m;
   long long k;
   int c;
-  /* v > largest ? v : largest is fmax(largest, v) here (largest is never NaN), without its call. */
   for (k = a; k + 1 < b; ++k) {
     double v = fabs(sat[k + 1] - sat[k]);
-    largest = v > largest ? v : largest;
+    largest = v > largest || v != v ? v : largest;       /* NumPy's max: NaN wins */
     for (c = 0; c < NJ; ++c) {
       v = fabs(q[(k + 1) * NJ + c] - q[k * NJ + c]);
-      largest = v > largest ? v : largest;
+      largest = v > largest || v != v ? v : largest;
     }
   }
   m = ceil(largest / P->resolution);
+  if (m != m) return -1;
   return m < 1 ? 1 : (m > PP_MAXSUB ? PP_MAXSUB : (int)m);
 }
 
@@ -143,7 +144,7 @@ SR_EXPORT int SR_FN(valid_turned)(const pp_checker* P, pp_certificate* C, double
 /* A whole path rows[a..b): its first configuration, then every segment's m interpolations
    (j / m, j = 1..m) at the stretch's own subdivision m (EdgeValidator.valid_path).  With cert
    (2 K: per point, then per segment), each through valid_turned: the same answer.
-   1 valid, 0 not, -1 a generated function failed. */
+   1 valid, 0 not, -1 a generated function failed, -2 a step is NaN. */
 static int pp_valid_path(const pp_checker* P, const double* sat, const double* q, long long a, long long b,
                          pp_certificate* cert, long long K) {
   double cfg[NC], d[NC];
@@ -153,7 +154,7 @@ static int pp_valid_path(const pp_checker* P, const double* sat, const double* q
   ok = cert ? SR_FN(valid_turned)(P, cert + a, sat[a], 0.0, q + a * NJ, q + a * NJ, 0) : pp_valid(P, cfg);
   if (ok != 1) return ok;
   if (b - a < 2) return 1;
-  m = pp_subdivisions(P, sat, q, a, b);
+  if ((m = pp_subdivisions(P, sat, q, a, b)) < 0) return -2;
   for (k = a; k + 1 < b; ++k) {
     d[0] = sat[k + 1] - sat[k];
     if (cert) {
@@ -210,7 +211,8 @@ static int pp_increments(const double* q, long long a, long long count, double* 
    ((K / stride + 1) x window) and stamps (K + K / stride + 1 entries) the trial at which each
    point last moved and each cached window was computed; cert (2 K) the certificates of the
    turned rest's points and segments (valid_turned).  counts: accepted moves, trials, windows
-   whose increments were reused.  Returns 0, or 1 if a generated function failed. */
+   whose increments were reused.  Returns 0, 1 if a generated function failed, 2 if a step of the
+   path is NaN (the Python statement raises then). */
 SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long long K, double* q, double* sat,
                               double* cand, double* sat_new, double* inc_cache, long long* stamps,
                               pp_certificate* cert, long long* counts) {
@@ -255,7 +257,7 @@ SR_EXPORT int SR_FN(shortcut)(const pp_checker* P, const pp_shortcut* S, long lo
         for (k = j + 1; k < K; ++k) sat_new[k] = sat[k] + delta;
         ok = pp_valid_path(P, sat_new, cand, i, j + 1, 0, K);
         if (ok == 1 && K - j > 1) ok = pp_valid_path(P, sat_new, cand, j, K, cert, K);
-        if (ok < 0) return 1;
+        if (ok < 0) return ok == -2 ? 2 : 1;
       }
       sw_settle(q, cand, i, z, ok);
       if (ok) {
@@ -294,14 +296,14 @@ static int pp_satellite_angles(double sat0, long long K, const double* q, double
 /* Every segment of the path (Θ integrated from sat0) at one subdivision m for all of them (the
    largest coordinate step of the whole path): ok[k] = 1 if segment k's m interpolations j / m,
    j = 1..m, are valid (its first point is not checked), as EdgeValidator checks a batch of edges.
-   Returns the number of failing segments, or -1 if a generated function failed. */
+   Returns the number of failing segments, -1 if a generated function failed, -2 if a step is NaN. */
 static long long pp_segments(const pp_checker* P, double sat0, long long K, const double* q, double* inc,
                              double* seen, double* sat, unsigned char* ok) {
   double cfg[NC], d[NC];
   long long k, bad = 0;
   int m, j, c, v;
   if (pp_satellite_angles(sat0, K, q, inc, seen, sat)) return -1;
-  m = pp_subdivisions(P, sat, q, 0, K);
+  if ((m = pp_subdivisions(P, sat, q, 0, K)) < 0) return -2;
   for (k = 0; k + 1 < K; ++k) {
     d[0] = sat[k + 1] - sat[k];
     for (c = 0; c < NJ; ++c) d[1 + c] = q[(k + 1) * NJ + c] - q[k * NJ + c];
@@ -322,7 +324,7 @@ static long long pp_segments(const pp_checker* P, double sat0, long long K, cons
    A sweep that keeps neither half leaves q as it found it, and the next would repeat it to the
    last bit (every step is a function of q): the sweeps end there.  q (K x NJ) is updated in
    place; trial (K x NJ), inc (K), seen (K x 2 NJ, pp_satellite_angles), sat (K) and ok (K) are
-   scratch.  Returns 0, or 1 if a generated function failed. */
+   scratch.  Returns 0, 1 if a generated function failed, 2 if a step of the path is NaN. */
 SR_EXPORT int SR_FN(corner_sweeps)(const pp_checker* P, double sat0, long long K, double* q, long long sweeps,
                                    double rate, double* trial, double* inc, double* seen, double* sat,
                                    unsigned char* ok) {
@@ -348,14 +350,14 @@ SR_EXPORT int SR_FN(corner_sweeps)(const pp_checker* P, double sat0, long long K
       }
       for (attempt = 0; attempt < 8; ++attempt) {
         long long back = 0;
-        if ((bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return 1;
+        if ((bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return bad == -2 ? 2 : 1;
         if (!bad) break;
         /* Segment k joins points k and k+1: put back the moved ones among them. */
         for (p = first; p < K - 1; p += 2)
           if (!ok[p - 1] || !ok[p]) { memcpy(trial + p * NJ, q + p * NJ, NJ * sizeof(double)); ++back; }
         if (!back) break;
       }
-      if (attempt == 8 && (bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return 1;
+      if (attempt == 8 && (bad = pp_segments(P, sat0, K, trial, inc, seen, sat, ok)) < 0) return bad == -2 ? 2 : 1;
       if (!bad) { memcpy(q, trial, bytes); kept = 1; }
     }
   return 0;

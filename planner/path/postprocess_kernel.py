@@ -108,8 +108,11 @@ def shortcut_compiled(model: Model, validator: EdgeValidator, points: np.ndarray
     stamps = np.empty(K + slots, dtype=np.int64)
     certificates = np.empty(2 * K * certificate_bytes, dtype=np.uint8)   # per point, then per segment
     counts = np.zeros(3, dtype=np.int64)
-    if fn(ctypes.byref(checker), ctypes.byref(params), K, _addr(q), _addr(sat), _addr(cand), _addr(sat_new),
-          _addr(cache), _addr(stamps), _addr(certificates), _addr(counts)):
+    rc = fn(ctypes.byref(checker), ctypes.byref(params), K, _addr(q), _addr(sat), _addr(cand), _addr(sat_new),
+            _addr(cache), _addr(stamps), _addr(certificates), _addr(counts))
+    if rc == 2:
+        raise ValueError("shortcut_compiled: a step of the path is NaN")
+    if rc:
         raise RuntimeError("a generated function failed inside the shortcut kernel")
     del keep
     return q, int(counts[0])
@@ -131,8 +134,11 @@ def corner_sweeps_compiled(model: Model, validator: EdgeValidator, points: np.nd
     checker, keep = _checker_struct(validator)
     trial, inc, sat, ok = np.empty_like(q), np.empty(K), np.empty(K), np.empty(K, dtype=np.uint8)
     seen = np.empty(2 * K * n)                  # the joints of each segment's last increment
-    if fn(ctypes.byref(checker), float(sat0), K, _addr(q), int(sweeps), float(rate), _addr(trial), _addr(inc),
-          _addr(seen), _addr(sat), _addr(ok)):
+    rc = fn(ctypes.byref(checker), float(sat0), K, _addr(q), int(sweeps), float(rate), _addr(trial), _addr(inc),
+            _addr(seen), _addr(sat), _addr(ok))
+    if rc == 2:
+        raise ValueError("corner_sweeps_compiled: a step of the path is NaN")
+    if rc:
         raise RuntimeError("a generated function failed inside the corner-rounding kernel")
     del keep
     return q

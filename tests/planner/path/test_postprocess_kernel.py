@@ -211,3 +211,20 @@ def test_corner_sweeps_make_the_reference_decisions_on_wiggled_paths(name, seed)
             assert np.array_equal(fast, slow), (amplitude, sweeps)
             outcomes.add(bool(np.array_equal(slow, wiggled)))
     assert outcomes == {True, False}          # paths the sweeps moved, and one they could not
+
+
+def test_a_nan_path_is_refused_as_by_the_python_statements():
+    # The statements raise (NumPy does not turn a NaN subdivision into an integer); the compiled
+    # passes refused nothing before (they skipped NaN steps and rejected the moves).
+    ctx, q = _raw_path("scenario_a", 3, iterations=600)
+    points = resample_collision_free(ctx, q, ctx.settings.smooth_points)
+    bad = points.copy()
+    bad[len(bad) // 2, 1] = np.nan
+    with pytest.raises(ValueError):
+        shortcut_path_reference(ctx, bad)
+    with pytest.raises(ValueError, match="NaN"):
+        shortcut_path(ctx, bad)
+    with pytest.raises(ValueError):
+        round_path_corners(ctx, bad, compiled=False)
+    with pytest.raises(ValueError, match="NaN"):
+        round_path_corners(ctx, bad)
