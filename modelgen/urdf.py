@@ -1,7 +1,7 @@
 """Spatial robot files: a TOML file that names a URDF arm and describes the satellite it flies on.
 
 No SymPy or CasADi here (the planner imports this module too).  The URDF is parsed with
-``yourdfpy`` (imported only when a spatial robot is loaded); meshes are never loaded.  Every
+``yourdfpy`` (only for a URDF not parsed before: modelgen.urdf_parsed); meshes are never loaded.  Every
 user error is a :class:`~modelgen.spec.SpecError` naming the file (the TOML or the URDF), the
 key or element, and what was expected.
 
@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +52,7 @@ from .spatial_spec import (
     tuple33,
 )
 from .spec import TURN, SpecError, TableReader, check_name, read_toml, shown
+from .urdf_parsed import UrdfInertial, UrdfJoint, UrdfLimit, UrdfLink, keep_parse, kept_parse, plain
 
 __all__ = ["load_spatial_robot"]
 
@@ -89,20 +89,22 @@ def _box(t: TableReader) -> SatelliteBox:
 # ----------------------------------------------------------------------------------------------
 # The URDF side.
 
-@dataclass
-class _UJoint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: np.ndarray            # 4x4
-    axis: np.ndarray
-    limit: Any
-    mimic: Any
-
-
 def _parse_urdf(path: Path):
-    """(links {name: yourdfpy Link}, joints [_UJoint]); XML and reference errors as SpecError."""
+    """(links {name: UrdfLink}, joints [UrdfJoint]); XML and reference errors as SpecError.  A file
+    parsed before (the same bytes, the same yourdfpy) is read from the user cache."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(path, "<file>", f"a readable URDF file ({exc})") from None
+    kept = kept_parse(data)
+    if kept is not None:
+        return kept
+    links, joints = _parse_with_yourdfpy(path)
+    keep_parse(data, links, joints)
+    return links, joints
+
+
+def _parse_with_yourdfpy(path: Path):
     try:
         import yourdfpy
         from lxml import etree
@@ -135,7 +137,13 @@ def _parse_urdf(path: Path):
     for link in urdf.robot.links:
         if link.name in links:
             raise SpecError(path, f"link[{link.name}]", "a unique link name")
-        links[link.name] = link
+        inertial = link.inertial
+        if inertial is not None:
+            try:
+                inertial = UrdfInertial(inertial.mass, plain(inertial.inertia), plain(inertial.origin))
+            except (TypeError, ValueError):          # left as parsed: _inertial names the element
+                inertial = UrdfInertial(inertial.mass, inertial.inertia, inertial.origin)
+        links[link.name] = UrdfLink(link.name, inertial, bool(link.visuals or link.collisions))
     joints, children = [], set()
     for j in urdf.robot.joints:
         where = f"joint[{j.name}]"
@@ -149,7 +157,9 @@ def _parse_urdf(path: Path):
         if not np.all(np.isfinite(origin)):
             raise SpecError(path, f"{where}/origin", "finite xyz and rpy")
         axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
-        joints.append(_UJoint(j.name, j.type, j.parent, j.child, origin, axis, j.limit, j.mimic))
+        limit = None if j.limit is None else UrdfLimit(*(None if v is None else float(v) for v in (
+            j.limit.lower, j.limit.upper, j.limit.effort, j.limit.velocity)))
+        joints.append(UrdfJoint(j.name, j.type, j.parent, j.child, origin, axis, limit, j.mimic is not None))
     names = [j.name for j in joints]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -208,12 +218,12 @@ def load_spatial_robot(path: Path | str, table: dict | None = None) -> SpatialRo
         raise SpecError(path, "urdf", f"a URDF file (relative to the robot file), not found: {urdf_path}")
     links, joints = _parse_urdf(urdf_path)
     notices = []
-    if any(link.visuals or link.collisions for link in links.values()):
+    if any(link.has_geometry for link in links.values()):
         notices.append(f"{urdf_path}: <visual> and <collision> geometry (meshes) ignored; "
                        f"collision capsules come from the robot file")
 
     by_child = {j.child: j for j in joints}
-    kids: dict[str, list[_UJoint]] = {name_: [] for name_ in links}
+    kids: dict[str, list[UrdfJoint]] = {name_: [] for name_ in links}
     for j in joints:
         kids[j.parent].append(j)
     roots = [n_ for n_ in links if n_ not in by_child]
@@ -224,7 +234,7 @@ def load_spatial_robot(path: Path | str, table: dict | None = None) -> SpatialRo
         raise SpecError(path, "base_link", f"a link of {urdf_path.name}, got {shown(base_link)}")
 
     # Moving joints of the subtree below base_link, and every link's path to it.
-    parent_path: dict[str, list[_UJoint]] = {base_link: []}
+    parent_path: dict[str, list[UrdfJoint]] = {base_link: []}
     order = [base_link]
     for link_name in order:
         for j in kids[link_name]:
@@ -235,7 +245,7 @@ def load_spatial_robot(path: Path | str, table: dict | None = None) -> SpatialRo
             where = f"joint[{j.name}]"
             if j.type not in MOVING_JOINTS + ("fixed",):
                 raise SpecError(urdf_path, where, f"type revolute, continuous, prismatic or fixed, got {j.type!r}")
-            if j.type != "fixed" and j.mimic is not None:
+            if j.type != "fixed" and j.mimic:
                 raise SpecError(urdf_path, f"{where}/mimic", "no <mimic> (coupled joints are not supported)")
     moving = [j for link_name in order[1:] for j in [by_child[link_name]] if j.type in MOVING_JOINTS]
     if root.has("tip_link"):
