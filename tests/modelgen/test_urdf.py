@@ -160,4 +160,3 @@ def test_no_notice_without_geometry(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_robot(write_urdf_robot(tmp_path))
-

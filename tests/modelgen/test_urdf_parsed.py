@@ -65,3 +65,52 @@ def test_a_kept_parse_reads_back_equal_and_a_value_json_cannot_hold_is_not_kept(
     keep_parse(b"odd", odd, [])
     assert kept_parse(b"odd") is None and not cache_file(b"odd").exists()
     assert not list(cache_file(b"odd").parent.glob("*.tmp"))      # nothing half written left behind
+
+
+@pytest.mark.parametrize("edit", [
+    lambda k: k["links"][1]["inertial"].update(mass="2.0"),
+    lambda k: k["links"][1]["inertial"].update(mass=True),
+    lambda k: k["links"][1]["inertial"].update(origin=np.eye(3).tolist()),
+    lambda k: k["joints"][0].update(origin=[[float("nan")] * 4] * 4),
+    lambda k: k["joints"][0].update(axis=[0.0, 1.0]),
+    lambda k: k["joints"][0].update(mimic="false"),
+    lambda k: k["joints"][0].update(parent="nosuch"),
+    lambda k: next(j for j in k["joints"] if j["limit"])["limit"].update(lower="-2"),
+    lambda k: k["joints"].append(dict(k["joints"][0])),
+    lambda k: k.update(links="[" * 100000),          # nested too deep for the JSON reader
+])
+def test_an_edited_kept_parse_is_parsed_again_and_replaced(tmp_path, monkeypatch, edit):
+    # What a parse keeps is checked when it is read back (names, types, shapes, finite frames,
+    # the tree's rules): anything else is parsed again, and the kept file replaced.
+    import json
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    toml = write_urdf_robot(tmp_path)
+    first = load_robot(toml)
+    (kept,) = _cached_parses(tmp_path / "cache")
+    original = kept.read_text()
+    content = json.loads(original)
+    edit(content)
+    kept.write_text(content["links"] if isinstance(content["links"], str) else json.dumps(content))
+    assert kept_parse(next(tmp_path.glob("*.urdf")).read_bytes()) is None
+    assert load_robot(toml) == first and kept.read_text() == original
+
+
+def test_no_kept_parse_without_yourdfpys_metadata_and_nothing_left_when_it_cannot_be_written(tmp_path,
+                                                                                            monkeypatch):
+    import importlib.metadata
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    toml = write_urdf_robot(tmp_path)
+    first = load_robot(toml)
+    (kept,) = _cached_parses(tmp_path / "cache")
+    kept.unlink()
+    kept.mkdir()                                         # a folder where the file would go
+    assert load_robot(toml) == first
+    assert not list(kept.parent.glob("*.tmp"))
+    real = importlib.metadata.version
+
+    def version(name):
+        if name == "yourdfpy":
+            raise importlib.metadata.PackageNotFoundError(name)
+        return real(name)
+    monkeypatch.setattr(importlib.metadata, "version", version)
+    assert load_robot(toml) == first
