@@ -87,21 +87,22 @@ static int s3_valid(const s3_checker* C, const double* cfg) {
   return ok > 0.5;
 }
 
-/* The stretch of rows a..b-1 of the path (attitudes e, joints q), as SpatialContext.valid_path:
+/* The stretch of rows a..b-1 of the path, as SpatialContext.valid_path (row k's attitude at
+   e + k es, its joints at q + k qs: separate arrays, or the two parts of configuration rows):
    its first configuration (unless first is 0), then each segment's interpolations at the
    stretch's subdivision (slerp_steps for the attitude: normalised linear interpolation, b's sign
    flipped onto a's hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is
    NaN: SpatialContext.dense computes the subdivision before anything is checked, and NumPy does
    not convert a NaN one to an integer. */
-static int s3_valid_path(const s3_checker* C, const double* e, const double* q, long long a, long long b,
-                         int first) {
+static int s3_valid_path(const s3_checker* C, const double* e, long long es, const double* q, long long qs,
+                         long long a, long long b, int first) {
   double cfg[NC], largest = 0.0, m_real;
   long long k;
   int m = 0, j, c, ok;
   for (k = a; k + 1 < b; ++k) {
-    double step = s3_angle(e + k * 4, e + (k + 1) * 4), joint = 0.0;
+    double step = s3_angle(e + k * es, e + (k + 1) * es), joint = 0.0;
     for (c = 0; c < NJ; ++c) {
-      double v = fabs(q[(k + 1) * NJ + c] - q[k * NJ + c]);
+      double v = fabs(q[(k + 1) * qs + c] - q[k * qs + c]);
       joint = v > joint || v != v ? v : joint;               /* NumPy's max: NaN wins */
     }
     step = joint > step || joint != joint ? joint : step;    /* np.maximum */
@@ -113,15 +114,15 @@ static int s3_valid_path(const s3_checker* C, const double* e, const double* q, 
     m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
   }
   if (first) {
-    memcpy(cfg, e + a * 4, 4 * sizeof(double));
-    memcpy(cfg + 4, q + a * NJ, NJ * sizeof(double));
+    memcpy(cfg, e + a * es, 4 * sizeof(double));
+    memcpy(cfg + 4, q + a * qs, NJ * sizeof(double));
     if ((ok = s3_valid(C, cfg)) != 1) return ok;
   }
   for (k = a; k + 1 < b; ++k) {
-    const double *ea = e + k * 4, *qa = q + k * NJ, *qb = q + (k + 1) * NJ;
+    const double *ea = e + k * es, *e1 = e + (k + 1) * es, *qa = q + k * qs, *qb = q + (k + 1) * qs;
     double eb[4], prod[4];
-    for (c = 0; c < 4; ++c) prod[c] = ea[c] * e[(k + 1) * 4 + c];
-    for (c = 0; c < 4; ++c) eb[c] = pp_sum(prod, 4, 1) < 0 ? -e[(k + 1) * 4 + c] : e[(k + 1) * 4 + c];
+    for (c = 0; c < 4; ++c) prod[c] = ea[c] * e1[c];
+    for (c = 0; c < 4; ++c) eb[c] = pp_sum(prod, 4, 1) < 0 ? -e1[c] : e1[c];
     for (j = 1; j <= m; ++j) {
       double t = (double)j / m;
       for (c = 0; c < 4; ++c) cfg[c] = ea[c] + t * (eb[c] - ea[c]);
@@ -135,17 +136,11 @@ static int s3_valid_path(const s3_checker* C, const double* e, const double* q, 
 
 /* The path of K configurations (ε, q) (rows of 4 + NJ) as SpatialContext.valid_path checks it, or
    without its first configuration if skip_first (the search's edge check: SpatialContext.dense's
-   rows after the first, a tree's node).  e (K x 4) and q (K x NJ) are scratch.  1 valid, 0 not, -1
-   a generated function failed, -2 a step is NaN. */
-SR_EXPORT int SR_FN(valid_path_spatial)(const s3_checker* C, long long K, const double* configs, long long skip_first,
-                                        double* e, double* q) {
-  long long k;
+   rows after the first, a tree's node).  1 valid, 0 not, -1 a generated function failed, -2 a
+   step is NaN. */
+SR_EXPORT int SR_FN(valid_path_spatial)(const s3_checker* C, long long K, const double* configs, long long skip_first) {
   if (K < 1) return 1;
-  for (k = 0; k < K; ++k) {
-    memcpy(e + k * 4, configs + k * NC, 4 * sizeof(double));
-    memcpy(q + k * NJ, configs + k * NC + 4, NJ * sizeof(double));
-  }
-  return s3_valid_path(C, e, q, 0, K, !skip_first);
+  return s3_valid_path(C, configs, NC, configs + 4, NC, 0, K, !skip_first);
 }
 
 /* The tip's errors at (ε, q) against the goal, as SpatialContext.tip_errors: position, angle, and
@@ -218,8 +213,8 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
   }
   if (s3_tip_errors(C, S, e_new + (K - 1) * 4, cand + (K - 1) * NJ, &pos, &ang, &tilt)) return -1;
   if (pos > S->position_limit || ang > S->angle_limit || tilt > S->tilt_limit) return 0;
-  ok = s3_valid_path(C, e_new, cand, i, j + 1, 1);
-  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, cand, j, K, 1);
+  ok = s3_valid_path(C, e_new, 4, cand, NJ, i, j + 1, 1);
+  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, 4, cand, NJ, j, K, 1);
   return ok;
 }
 

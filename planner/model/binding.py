@@ -286,6 +286,21 @@ class Model:
             self.derived[key] = build()
         return self.derived[key]
 
+    def kernel_layout(self, kernel: str, structs, extra: int = 0) -> tuple[int, ...]:
+        """Check that the ctypes ``structs`` a binding mirrors have the sizes the hand-written
+        kernel ``kernel`` reports (``<robot>_<kernel>_struct_sizes``): a kernel edited without its
+        binding, or a library of another layout, would otherwise corrupt memory silently.
+        Returns the ``extra`` sizes it reports after them (buffers a binding allocates)."""
+        fn = self.lib[f"{self.robot.c_name}_{kernel}_struct_sizes"]
+        fn.argtypes, fn.restype = [ctypes.c_void_p], None
+        sizes = (_c_int * 16)()         # room for any kernel's list, whatever the caller expects
+        fn(sizes)
+        for struct, size in zip(structs, sizes):
+            if ctypes.sizeof(struct) != size:
+                raise RuntimeError(f"{self.library}: the {kernel} kernel's {struct.__name__} has {size} bytes, its "
+                                   f"binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
+        return tuple(int(v) for v in sizes[len(structs):len(structs) + extra])
+
     def casadi(self, kind: str):
         """The symbolic ``casadi.Function`` behind ``fn[kind]`` (deserialised on first use from the
         text read when the model was loaded, so a rebuild meanwhile cannot swap it), for

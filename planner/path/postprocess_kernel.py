@@ -55,18 +55,11 @@ def has_postprocess_kernel(model: Model) -> bool:
 
 def _check_layout(model: Model) -> int:
     """Check the structs the binding mirrors; return the size of the kernel's certificate (bytes)."""
-    fn = _function(model, "postprocess_struct_sizes")
-    fn.argtypes, fn.restype = [_p], None
-    sizes = (_ll * 3)()
-    fn(sizes)
-    for struct, size in zip((_Checker, _Shortcut), sizes):
-        if ctypes.sizeof(struct) != size:
-            raise RuntimeError(f"{model.library}: the post-processing kernel's {struct.__name__} has {size} bytes, "
-                               f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
-    if sizes[2] <= 0:
+    (certificate,) = model.kernel_layout("postprocess", (_Checker, _Shortcut), extra=1)
+    if certificate <= 0:
         raise RuntimeError(f"{model.library}: the post-processing kernel reports no certificate size: rebuild the "
                            "model (spacerrt modelgen)")
-    return int(sizes[2])
+    return certificate
 
 
 def _checker_struct(validator: EdgeValidator) -> tuple[_Checker, list[np.ndarray]]:

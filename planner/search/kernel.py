@@ -52,19 +52,6 @@ def _structs(dim: int):
     return CTree, CParams, CState
 
 
-def _check_layout(model: Model, structs) -> None:
-    """The ctypes structs must have the C structs' sizes (a kernel edited without this binding, or
-    a library of another layout, would otherwise corrupt memory silently)."""
-    fn = model.lib[f"{model.robot.c_name}_search_struct_sizes"]
-    fn.argtypes, fn.restype = [_p], None
-    sizes = (_ll * 3)()
-    fn(sizes)
-    for struct, size in zip(structs, sizes):
-        if ctypes.sizeof(struct) != size:
-            raise RuntimeError(f"{model.library}: the search kernel's {struct.__name__} has {size} bytes, its "
-                               f"binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
-
-
 class _IndexArrays:
     """The arrays of a k-d tree over the rows of ``nodes`` (C-contiguous, one node per row), as
     the kernel's search_sizes asks for them, and with ``twins`` the table of their distinct rows (a
@@ -138,7 +125,7 @@ class SearchKernel:
         lanes (the model's extend_pvm_lanes, :class:`planner.search.extend.PVMLaneExtender`)."""
         dim = model.node_size
         CTree, CParams, CState = _structs(dim)
-        _check_layout(model, (CTree, CParams, CState))
+        model.kernel_layout("search", (CTree, CParams, CState))
         self._fn = getattr(model.lib, f"{model.robot.c_name}_grow_birrt")
         self._fn.argtypes = [_p, _p, _p, _p, _ll, _ll, _p, _p]
         self._fn.restype = ctypes.c_int
@@ -241,7 +228,7 @@ def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: 
     if not float(bound) >= 0.0:
         raise ValueError(f"nearest_within: expected a bound >= 0 (inf for none), got {bound!r}")
     structs = _structs(dim)
-    _check_layout(model, structs)
+    model.kernel_layout("search", structs)
     index_arrays = _IndexArrays(_sizes_fn(model), nodes, twins=True)
     tree = structs[0](count=len(nodes), capacity=len(nodes), **index_arrays.fields, root=-1)
     fn = model.lib[f"{model.robot.c_name}_nearest_within"]

@@ -117,7 +117,7 @@ def _residual(model, goal, com):
     """(att, q) -> the model's pep_residual at the goal pose: (N, 12) and (N, 12, n)."""
     fn = model.fn["pep_residual"]
     position, quat = np.asarray(goal.tip_position, float), np.asarray(goal.tip_quat, float)
-    return lambda att, q: fn.batch(np.ascontiguousarray(att), np.ascontiguousarray(q), com, position, quat)
+    return lambda att, q: fn.batch(att, q, com, position, quat)
 
 
 def find_spatial_peps(model, scenario, checker: SpatialChecker, com, *, attitudes: int = SPATIAL_PEP_ATTITUDES,

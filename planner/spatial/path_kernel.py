@@ -50,14 +50,7 @@ class SpatialPathKernel:
 
     def __init__(self, model, checker: CompiledSpatialChecker, com, resolution: float):
         lib, prefix = model.lib, model.robot.c_name
-        sizes_fn = lib[f"{prefix}_path3d_struct_sizes"]
-        sizes_fn.argtypes, sizes_fn.restype = [_p], None
-        sizes = (_ll * 2)()
-        sizes_fn(sizes)
-        for struct, size in zip((_Checker, _Shortcut), sizes):
-            if ctypes.sizeof(struct) != size:
-                raise RuntimeError(f"{model.library}: the spatial path kernel's {struct.__name__} has {size} bytes, "
-                                   f"its binding {ctypes.sizeof(struct)}: rebuild the model (spacerrt modelgen)")
+        model.kernel_layout("path3d", (_Checker, _Shortcut))
         self.model, self.n = model, model.n
         self._com = np.array(com, dtype=float)          # a copy: the cache's key is its bytes
         self._com.flags.writeable = False
@@ -71,7 +64,7 @@ class SpatialPathKernel:
             n_pairs=len(a["pairs"]), margin=checker.margin, resolution=float(resolution))
         self._checker_ref = ctypes.byref(self._checker)
         self._valid = lib[f"{prefix}_valid_path_spatial"]
-        self._valid.argtypes, self._valid.restype = [_p, _ll, _p, _ll, _p, _p], ctypes.c_int
+        self._valid.argtypes, self._valid.restype = [_p, _ll, _p, _ll], ctypes.c_int
         self._shortcut = lib[f"{prefix}_shortcut_spatial"]
         self._shortcut.argtypes, self._shortcut.restype = [_p, _p, _ll] + [_p] * 7, ctypes.c_int
 
@@ -81,9 +74,7 @@ class SpatialPathKernel:
         cfg = np.ascontiguousarray(configs, dtype=float)
         if cfg.ndim != 2 or cfg.shape[1] != 4 + self.n:
             raise ValueError(f"valid_path: configurations (K, {4 + self.n}) expected, got shape {cfg.shape}")
-        K = len(cfg)
-        e, q = np.empty((max(K, 1), 4)), np.empty((max(K, 1), self.n))       # scratch, alive through the call
-        rc = self._valid(self._checker_ref, K, _addr(cfg), int(skip_first), _addr(e), _addr(q))
+        rc = self._valid(self._checker_ref, len(cfg), _addr(cfg), int(skip_first))
         if rc < 0:
             raise (ValueError("valid_path: a step of the path is NaN") if rc == -2
                    else RuntimeError("a generated function failed inside the spatial path kernel"))

@@ -68,11 +68,11 @@ def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: floa
     if not motion.success:
         return {"success": False, "message": motion.message}
     nfev = motion.nfev
-    Q, dQ = np.ascontiguousarray(motion.Q), np.ascontiguousarray(motion.dQ)
+    Q, dQ = motion.Q, motion.dQ              # batch makes its arguments contiguous
     e = Q[:, 3:7] / np.linalg.norm(Q[:, 3:7], axis=1, keepdims=True)
-    momentum = model.fn["full_momentum"].batch(np.ascontiguousarray(Q), np.ascontiguousarray(dQ))
-    com_drift = np.linalg.norm(model.fn["full_com"].batch(np.ascontiguousarray(Q)) - np.asarray(com), axis=1)
-    tip = model.fn["tip_pose"].batch(e, np.ascontiguousarray(Q[:, 7:]), np.asarray(com, dtype=float))
+    momentum = model.fn["full_momentum"].batch(Q, dQ)
+    com_drift = np.linalg.norm(model.fn["full_com"].batch(Q) - np.asarray(com), axis=1)
+    tip = model.fn["tip_pose"].batch(e, Q[:, 7:], np.asarray(com, dtype=float))
     points = model.fn["joint_positions"](traj.attitude[0], traj.q[0], np.asarray(com, dtype=float))
     reach = float(np.linalg.norm(points - points[0], axis=1).max())
     arm_mass = sum(link.body.mass for link in model.robot.links)

@@ -232,3 +232,17 @@ def test_substeps_are_the_rows_of_a_propagation(model):
     from modelgen.settings import RK4_SUBSTEPS
     states = model.propagate(np.zeros(model.node_size), np.zeros(model.n), 0.3)
     assert model.substeps == RK4_SUBSTEPS == states.shape[0]
+
+
+def test_kernel_layout_checks_the_mirrored_structs_and_returns_the_extra_sizes(model):
+    import ctypes
+
+    from planner.path.postprocess_kernel import _Checker, _Shortcut
+
+    (certificate,) = model.kernel_layout("postprocess", (_Checker, _Shortcut), extra=1)
+    assert certificate > 0
+
+    class Short(ctypes.Structure):
+        _fields_ = [("x", ctypes.c_double)]
+    with pytest.raises(RuntimeError, match="the postprocess kernel's Short has .* bytes, its binding 8: rebuild"):
+        model.kernel_layout("postprocess", (_Checker, Short))
