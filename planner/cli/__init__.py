@@ -1,4 +1,4 @@
 """The ``spacerrt`` command line: one module per family of commands."""
-from .main import build_parser, main
+from .main import build_parser, main, run
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "run", "build_parser"]

@@ -1,6 +1,4 @@
 """``python -m planner.cli``: the ``spacerrt`` command."""
-import sys
+from .main import run
 
-from .main import main
-
-sys.exit(main())
+run()

@@ -3,6 +3,7 @@ the key and what was expected; a plan without a proper trajectory exits 3."""
 from __future__ import annotations
 
 import argparse
+import gc
 import signal
 import sys
 import threading
@@ -14,7 +15,7 @@ from ..io.results_folder import OutputFolderError
 from . import bench, model, plan, simulate
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, UserError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "run", "build_parser"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,6 +64,20 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signum, handler)
 
 
+def run() -> None:
+    """The ``spacerrt`` process (its console script and ``python -m planner.cli``): :func:`main`,
+    then exit with its code.
+
+    Before exiting, every object is moved out of the garbage collector's sight (``gc.freeze``): the
+    interpreter's last collection would otherwise visit each of the plan's objects on the way out
+    (about 50 ms of a one-second ``plan``).  Nothing then needs it: the result folder is complete,
+    every file closed, the workers stopped; exit handlers still run and the standard streams are
+    flushed as always."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -82,4 +97,4 @@ def _stops_as_interrupt() -> dict:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -2,13 +2,13 @@
 
 Importing matplotlib takes about a third of a second and drawing the two figures about half a
 second; ``spacerrt plan`` starts this worker before it plans, so that it imports matplotlib while
-the plan runs; once the plan is done it forks a helper of its own (matplotlib already imported)
-and the two draw the figures side by side while the command writes the report and the
-trajectory.  One worker importing rather than two leaves the command's plan a core of its own.
-The worker is forked: it inherits NumPy and the command line's modules and starts in
-milliseconds.  Where that is not possible or not worth it (no ``fork`` start method, a single
-core, or another thread running, which makes forking unsafe) :meth:`PlotWorker.start` returns
-None and the caller draws the figures itself.
+the plan runs, then starts the time histories (their axes and ticks) until the plan is done; it
+then forks a helper of its own (matplotlib already imported) and the two draw the figures side
+by side while the command writes the report and the trajectory.  One worker importing rather
+than two leaves the command's plan a core of its own.  The worker is forked: it inherits NumPy
+and the command line's modules and starts in milliseconds.  Where that is not possible or not
+worth it (no ``fork`` start method, a single core, or another thread running, which makes forking
+unsafe) :meth:`PlotWorker.start` returns None and the caller draws the figures itself.
 
 Only the worker writes files, and only into the folder it is given (the result folder's
 temporary one): its helper renders its figures in memory and sends them back, so that once the
@@ -54,6 +54,12 @@ def _serve(conn, command_end, command: int) -> None:
         from . import plan as figures  # the import this worker exists to do early
     except BaseException as exc:                      # noqa: BLE001 - answered when the figures arrive
         figures, failure = None, _failure(exc)
+    frames = {}
+    if figures is not None:
+        try:
+            frames = _prepared_frames(figures, conn)
+        except BaseException as exc:                  # noqa: BLE001 - answered when the figures arrive
+            figures, failure = None, _failure(exc)
     try:
         job = conn.recv()
     except EOFError:                                  # the command ended
@@ -63,19 +69,32 @@ def _serve(conn, command_end, command: int) -> None:
     if figures is None:
         answer = failure
     else:
-        answer = _draw_job(figures, conn, *job, helpers_allowed=leads)
+        answer = _draw_job(figures, conn, *job, frames=frames, helpers_allowed=leads)
     try:
         conn.send(answer)
     except OSError:                                   # the command is gone
         pass
 
 
-def _draw_job(figures, conn, data, folder: Path, shares: list[list[str]], *, helpers_allowed: bool):
-    """Share 0 drawn here into ``folder``, the others by helpers in memory, written here."""
+def _prepared_frames(figures, conn) -> dict:
+    """The figures that can be started before their data (``figures.FRAMES``), their ticks made
+    until the job arrives (or the command ends): the wait for a plan's figures does part of their
+    drawing."""
+    frames = {name: make() for name, make in figures.FRAMES.items()}
+    for frame in frames.values():
+        for _ in figures.prepare_ticks(frame):
+            if conn.poll():
+                return frames
+    return frames
+
+
+def _draw_job(figures, conn, data, folder: Path, shares: list[list[str]], *, frames: dict, helpers_allowed: bool):
+    """Share 0 drawn here into ``folder`` (into its prepared ``frames``), the others by helpers in
+    memory, written here."""
     if not helpers_allowed:    # a helper could not be stopped with this worker: draw everything here
         shares = [[name for share in shares for name in share]]
     helpers = [_fork_helper(figures, data, share, conn) for share in shares[1:]]
-    answers = [_answer(lambda name: figures.write_figure(data, folder, name), shares[0])]
+    answers = [_answer(lambda name: figures.write_figure(data, folder, name, frames.get(name)), shares[0])]
     for helper in helpers:
         answer = _collect(*helper)
         if answer[0] == "ok":

@@ -22,7 +22,8 @@ from .plan_data import PlanFigureData, plan_figure_data
 from .scene import GOAL, apply_box, draw_environment, margins_in_inches, new_figure, rectangle, scene_box, scene_figure
 
 __all__ = ["plot_scene", "plot_time_histories", "animate", "write_plots", "draw_scene", "draw_time_histories",
-           "write_figure", "figure_png", "FIGURES", "PNG_FIGURES", "MAX_FRAMES"]
+           "write_figure", "figure_png", "time_histories_frame", "prepare_ticks", "FIGURES", "FRAMES", "PNG_FIGURES",
+           "MAX_FRAMES"]
 
 MAX_FRAMES = 150
 """Upper bound on the animation's frame count (keeps writing a GIF to a few seconds)."""
@@ -131,25 +132,49 @@ def _nearest_branch(angle: float, reference: float) -> float:
     return angle + 2 * math.pi * round((reference - angle) / (2 * math.pi))
 
 
-def plot_time_histories(result, path: Path | str, *, dpi: int = _HISTORIES_DPI) -> Path:
+def plot_time_histories(result, path: Path | str, *, dpi: int = _HISTORIES_DPI, frame=None) -> Path:
     """Joint angles and rates, tip position and angle, satellite angle and joint torques vs time
-    (``result``: a plan result or its :class:`planner.plots.plan_data.PlanFigureData`)."""
+    (``result``: a plan result or its :class:`planner.plots.plan_data.PlanFigureData`; ``frame``:
+    see :func:`draw_time_histories`)."""
     path = Path(path)
-    draw_time_histories(result).savefig(path, dpi=dpi)
+    draw_time_histories(result, frame).savefig(path, dpi=dpi)
     return path
 
 
-def draw_time_histories(result):
-    """The figure :func:`plot_time_histories` saves."""
+_PREPARED_TICKS = 10    # major ticks made per axis in advance: the locator's choice rarely needs more
+
+
+def time_histories_frame():
+    """The time histories' figure before its data: (figure, 3 x 2 axes) placed, no artist drawn."""
+    fig = new_figure(11.0, 9.5)
+    axes = fig.subplots(3, 2, sharex=True)
+    margins_in_inches(fig, left=0.85, right=0.15, bottom=0.55, top=0.95, columns=2, rows=3, column_gap=0.95,
+                      row_gap=0.45)
+    return fig, axes
+
+
+def prepare_ticks(frame):
+    """Make the frame's major ticks ahead of its data, one tick for each step of this generator
+    (the first tick of every axis, then the second, ...): the plot worker makes them while it waits
+    for a plan and stops at any step.  matplotlib makes a tick object the first time an axis draws
+    that many (about 1 ms each, a third of the time histories' drawing); ticks made in advance are
+    the same objects, and those the locator does not ask for are not drawn."""
+    axes = [axis for ax in frame[1].flat for axis in (ax.xaxis, ax.yaxis)]
+    for count in range(1, _PREPARED_TICKS + 1):
+        for axis in axes:
+            axis.get_major_ticks(count)
+            yield
+
+
+def draw_time_histories(result, frame=None):
+    """The figure :func:`plot_time_histories` saves, drawn into ``frame`` if given (a
+    :func:`time_histories_frame` not drawn into before, its ticks made or not), else into a new one."""
     result = plan_figure_data(result)
     sc, traj = result.scenario, result.trajectory
     t, n = traj.t, traj.q.shape[1]
     links = sc.robot.links
     colors = [f"C{i}" for i in range(n)]
-    fig = new_figure(11.0, 9.5)
-    axes = fig.subplots(3, 2, sharex=True)
-    margins_in_inches(fig, left=0.85, right=0.15, bottom=0.55, top=0.95, columns=2, rows=3, column_gap=0.95,
-                      row_gap=0.45)
+    fig, axes = frame if frame is not None else time_histories_frame()
 
     ax = axes[0, 0]
     for i in range(n):
@@ -294,9 +319,16 @@ FIGURES = {"animation.gif": animate, "time_histories.png": plot_time_histories, 
 """What writes each of :data:`planner.plots.plan_data.FIGURE_FILES`."""
 
 
-def write_figure(data: PlanFigureData, out_dir: Path | str, name: str) -> Path:
-    """Write the figure ``name`` (one of :data:`planner.plots.plan_data.FIGURE_FILES`) into ``out_dir``."""
-    return FIGURES[name](data, Path(out_dir) / name)
+FRAMES = {"time_histories.png": time_histories_frame}
+"""The figures that can be started before their data: what makes each one's frame."""
+
+
+def write_figure(data: PlanFigureData, out_dir: Path | str, name: str, frame=None) -> Path:
+    """Write the figure ``name`` (one of :data:`planner.plots.plan_data.FIGURE_FILES`) into
+    ``out_dir``, drawn into ``frame`` if given (made by ``FRAMES[name]``, not drawn into before)."""
+    if frame is None:
+        return FIGURES[name](data, Path(out_dir) / name)
+    return FIGURES[name](data, Path(out_dir) / name, frame=frame)
 
 
 PNG_FIGURES = {"time_histories.png": (draw_time_histories, _HISTORIES_DPI), "scene.png": (draw_scene, _SCENE_DPI)}

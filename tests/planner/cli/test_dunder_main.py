@@ -1,7 +1,9 @@
 """planner.cli.__main__ (``python -m planner.cli``): it runs main() on the process's arguments and exits
-with main()'s return code."""
+with main()'s return code (through run(), which freezes the garbage collector's objects on the way out:
+not in this test process, where that would keep every cycle alive)."""
 from __future__ import annotations
 
+import gc
 import importlib
 import runpy
 import sys
@@ -13,6 +15,7 @@ cli_main = importlib.import_module("planner.cli.main")
 
 def run_module(monkeypatch, *argv):
     monkeypatch.setattr(sys, "argv", ["python -m planner.cli", *map(str, argv)])
+    monkeypatch.setattr(gc, "freeze", lambda: None)
     with pytest.raises(SystemExit) as info:
         runpy.run_module("planner.cli", run_name="__main__", alter_sys=False)
     return info.value.code

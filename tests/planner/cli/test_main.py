@@ -172,3 +172,21 @@ def test_a_command_imports_only_what_it_uses(scenario, plan_options, expected, t
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[-1] == repr(expected)
+
+
+@pytest.mark.parametrize("code", [0, 2, 3])
+def test_run_exits_with_mains_code_and_freezes_the_collector_only_once_main_has_returned(monkeypatch, code):
+    import gc
+    calls = []
+    monkeypatch.setattr(cli_main, "main", lambda: calls.append("main") or code)
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    with pytest.raises(SystemExit) as info:
+        cli_main.run()
+    assert info.value.code == code and calls == ["main", "freeze"]
+
+
+def test_the_console_script_is_run():
+    import tomllib
+    with open(Path(__file__).parents[3] / "pyproject.toml", "rb") as fh:
+        scripts = tomllib.load(fh)["project"]["scripts"]
+    assert scripts == {"spacerrt": "planner.cli:run"}

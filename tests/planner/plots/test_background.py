@@ -258,3 +258,26 @@ def test_no_worker_is_forked_beside_a_running_thread_or_on_one_core(monkeypatch)
         thread.join()
     monkeypatch.setattr(background, "_cores", lambda: 1)
     assert PlotWorker.start(refuse_beside_threads=False) is None
+
+
+class _Pipe:
+    """A pipe end whose job arrives after ``polls`` polls (never if None)."""
+
+    def __init__(self, polls):
+        self.polls, self.asked = polls, 0
+
+    def poll(self):
+        self.asked += 1
+        return self.polls is not None and self.asked > self.polls
+
+
+def test_the_worker_makes_the_frames_ticks_until_the_job_arrives():
+    steps = len(list(figures.prepare_ticks(figures.time_histories_frame())))
+    assert steps == 12 * figures._PREPARED_TICKS            # 6 axes, x and y
+    for polls, made in ((None, steps), (0, 1), (5, 6)):
+        pipe = _Pipe(polls)
+        frames = background._prepared_frames(figures, pipe)
+        assert list(frames) == ["time_histories.png"] and pipe.asked == made
+        axes = frames["time_histories.png"][1].flat
+        ticks = sum(len(axis.majorTicks) for ax in axes for axis in (ax.xaxis, ax.yaxis))
+        assert ticks == max(made, 12)      # every axis has its first tick from the start

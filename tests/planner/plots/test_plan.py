@@ -7,6 +7,7 @@ straight joint path, and a bent "raw" path so that the raw tip path differs from
 """
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -138,3 +139,17 @@ def test_write_figure_writes_each_figure_file_by_name(result, tmp_path):
     for name in figure_names(animate=False):
         assert plots.write_figure(data, tmp_path, name) == tmp_path / name
         _check_image(tmp_path / name, "PNG")
+
+
+@pytest.mark.parametrize("steps", [0, 1, 13, None])     # of prepare_ticks made before the data (None: all)
+def test_the_time_histories_drawn_into_a_frame_made_in_advance_are_the_same_png(result, tmp_path, steps):
+    data = plan_figure_data(result)
+    expected = plots.figure_png(data, "time_histories.png")
+    frame = plots.FRAMES["time_histories.png"]()
+    for _ in itertools.islice(plots.prepare_ticks(frame), steps):
+        pass
+    axes = [axis for ax in frame[1].flat for axis in (ax.xaxis, ax.yaxis)]
+    if steps is None:
+        assert {len(axis.majorTicks) for axis in axes} == {plots._PREPARED_TICKS}
+    assert plots.write_figure(data, tmp_path, "time_histories.png", frame) == tmp_path / "time_histories.png"
+    assert (tmp_path / "time_histories.png").read_bytes() == expected
