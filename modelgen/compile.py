@@ -49,7 +49,7 @@ def kernel_sources(robot) -> list[Path]:
     if robot.kind == "planar":
         return [KERNELS / name for name in ("collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
                                             "lanes.c", "separation.c")]
-    return [KERNELS / "collision3d.c", KERNELS / "path3d.c", KERNELS / "verify3d.c"]
+    return [KERNELS / name for name in ("collision3d.c", "path3d.c", "verify3d.c", "nearest3d.c")]
 
 
 def flags() -> dict:

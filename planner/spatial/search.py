@@ -2,10 +2,10 @@
 the start, tree 2 backward in time from the PEPs; every k-th iteration a tree grows toward the
 other tree's node of the closest cross-tree pair, otherwise toward a random seed.  Each extension
 is one call of the compiled ``extend_pvm``; nearest nodes are exact under the geodesic metric
-(brute force over the tree, vectorised); an edge is kept if its densely interpolated states are
-valid at the planning margin; a connection step must get ``connect_min_progress`` closer to its
-target, and an exact repeat of a tree's previous connection step is skipped, as in the planar
-kernel.
+(the brute force's, found by :class:`planner.spatial.nearest.SpatialNearest`); an edge is kept if
+its densely interpolated states are valid at the planning margin; a connection step must get
+``connect_min_progress`` closer to its target, and an exact repeat of a tree's previous connection
+step is skipped, as in the planar kernel.
 
 Two of the planar connection variants (:mod:`planner.search.variants`, docs/design.md 3.13) run
 here too, with the same parameters and meaning: ``connect_steps`` > 1, connect until stall (a
@@ -24,6 +24,7 @@ import numpy as np
 from ..search.tree import Branches
 from ..search.variants import PAPER, VARIANTS, ConnectVariant
 from .context import SpatialContext
+from .nearest import SpatialNearest
 from .space import SpatialSpace
 
 __all__ = ["SpatialTree", "SpatialSearchResult", "grow_spatial_birrt", "run_spatial_birrt"]
@@ -94,6 +95,7 @@ def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarra
     stats = {"attempts": 0, "rejected": 0, "repeated_connections": 0, "stalled_connections": 0,
              "connect_more": 0, "biased_samples": 0}
     keep, last = 1.0 - s.connect_min_progress, [(-1, -1), (-1, -1)]
+    nearest = SpatialNearest(ctx.model, space).nearest
 
     def grow(t: int, near: int, seed: np.ndarray, gap: float | None = None) -> tuple[int | None, float]:
         """One extension of tree t from node ``near`` toward ``seed``: (the new node, or None if its
@@ -111,10 +113,9 @@ def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarra
             stats["stalled_connections"] += 1
             return None, gap
         new = tree.add(states[-1], near, states)
-        dd = space.distance(other.nodes[:len(other)], tree.nodes[new])
-        j = int(dd.argmin())
-        if dd[j] < best:
-            best = float(dd[j])
+        j, dj = nearest(other.nodes, len(other), tree.nodes[new])
+        if dj < best:
+            best = dj
             pair[t], pair[1 - t] = new, j
         return new, reached
 
@@ -130,8 +131,7 @@ def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarra
         for t in (0, 1):
             tree = trees[t]
             seed = trees[1 - t].nodes[pair[1 - t]].copy() if connect else seeds[t]
-            d = space.distance(tree.nodes[:len(tree)], seed)
-            near = int(d.argmin())
+            near, gap = nearest(tree.nodes, len(tree), seed)
             if not connect:
                 grow(t, near, seed)
                 continue
@@ -139,7 +139,6 @@ def grow_spatial_birrt(ctx: SpatialContext, space: SpatialSpace, peps: np.ndarra
                 stats["repeated_connections"] += 1
                 continue
             last[t] = (near, pair[1 - t])
-            gap = float(d[near])
             for step in range(variant.connect_steps):
                 stats["connect_more"] += step > 0       # extensions after the first, as the planar kernel counts
                 new, gap = grow(t, near, seed, gap)

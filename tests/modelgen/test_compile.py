@@ -32,7 +32,7 @@ def test_kernel_sources_per_kind_exist_and_cover_every_kernel():
     planar, spatial = mc.kernel_sources(PLANAR), mc.kernel_sources(SPATIAL)
     assert [p.name for p in planar] == ["collision.c", "search.c", "verify.c", "postprocess.c", "shoot.c",
                                         "lanes.c", "separation.c"]
-    assert [p.name for p in spatial] == ["collision3d.c", "path3d.c", "verify3d.c"]
+    assert [p.name for p in spatial] == ["collision3d.c", "path3d.c", "verify3d.c", "nearest3d.c"]
     # No kernel file is left uncompiled by both kinds.
     assert {p.name for p in planar + spatial} == {p.name for p in mc.KERNELS.glob("*.c")}
 

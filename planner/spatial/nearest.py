@@ -1,0 +1,70 @@
+"""The spatial search's nearest node: the compiled kernel (``modelgen/kernels/nearest3d.c``) bounds
+Eq. 21 below and above at every node and returns the few nodes that may be the nearest; the metric
+itself (:meth:`planner.spatial.space.SpatialSpace.distance`, NumPy's arccos included) is evaluated
+on those alone.  The node and its distance are the brute force's over the whole tree, to the last
+bit (the first node of least distance; with a NaN, the first NaN, as NumPy's argmin)."""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .space import SpatialSpace
+
+__all__ = ["SpatialNearest"]
+
+_ll, _p = ctypes.c_longlong, ctypes.c_void_p
+
+
+def _addr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+class SpatialNearest:
+    """``nearest(nodes, count, x)`` for one spatial model and space; its scratch arrays grow with the
+    trees."""
+
+    def __init__(self, model, space: SpatialSpace):
+        if model.n != space.n:
+            raise ValueError(f"SpatialNearest: a model of {model.n} joints and a space of {space.n}")
+        self.space, self.dim = space, space.dim
+        self._fn = model.lib[f"{model.robot.c_name}_nearest_candidates_spatial"]
+        self._fn.argtypes, self._fn.restype = [_p, _ll, _p, _p, _p, _p, _p], _ll
+        self._x = np.empty(self.dim)
+        self._x_addr = _addr(self._x)
+        self._scratch(64)
+        self._bases: dict[int, tuple[np.ndarray, int]] = {}     # id -> (a tree's node array, its address)
+
+    def _scratch(self, size: int) -> None:
+        self._cand, self._c, self._rest, self._bound = (np.empty(size, dtype=np.int64), np.empty(size),
+                                                        np.empty(size), np.empty(size))
+        self._addrs = [_addr(a) for a in (self._cand, self._c, self._rest, self._bound)]
+
+    def _base(self, nodes: np.ndarray) -> int:
+        """The address of a tree's node array (kept: a tree reallocates only when it doubles)."""
+        kept = self._bases.get(id(nodes))
+        if kept is None or kept[0] is not nodes:
+            if nodes.dtype != np.float64 or not nodes.flags.c_contiguous or nodes.ndim != 2 \
+                    or nodes.shape[1] != self.dim:
+                raise ValueError(f"SpatialNearest: a C-contiguous float array of rows of {self.dim} expected, got "
+                                 f"{nodes.dtype} {nodes.shape}")
+            if len(self._bases) >= 8:
+                self._bases.clear()
+            kept = self._bases[id(nodes)] = (nodes, _addr(nodes))
+        return kept[1]
+
+    def nearest(self, nodes: np.ndarray, count: int, x: np.ndarray) -> tuple[int, float]:
+        """The first of the rows ``nodes[:count]`` (count >= 1) at the least Eq. 21 distance from
+        ``x``, and that distance: ``int(d.argmin())`` and ``d.min()`` of
+        ``space.distance(nodes[:count], x)``, to the last bit."""
+        if not 1 <= count <= len(nodes):
+            raise ValueError(f"SpatialNearest.nearest: count {count} of {len(nodes)} rows")
+        base = self._base(nodes)
+        self._x[:] = x
+        if len(self._cand) < count:
+            self._scratch(2 * count)
+        k = self._fn(base, count, self._x_addr, *self._addrs)
+        theta = 2.0 * np.arccos(self._c[:k])            # SpatialSpace.distance's operations, in its order
+        d = np.sqrt(theta ** 2 + self._rest[:k])
+        j = int(d.argmin())
+        return int(self._cand[j]), float(d[j])

@@ -1,0 +1,121 @@
+"""planner.spatial.nearest (modelgen/kernels/nearest3d.c) against the brute force it replaces,
+``SpatialSpace.distance`` over every node then the first least: the same node and the same distance
+to the last bit, on spatial-hinge's Panda (21 numbers a node), for nodes sampled as the search
+samples its seeds and for the hard cases: duplicated rows (the lowest index wins), a query at a
+node, attitudes of opposite sign (the same rotation), attitudes a few units in the last
+place apart with no other difference (where the kernel's bounds are tightest and libm's acos and
+NumPy's arccos disagree most), a prefix of a tree's array, and a NaN (its node is a candidate: the first NaN, as
+NumPy's argmin).
+The kernel returns few candidates; bad arguments are refused."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.spatial.nearest import SpatialNearest
+from planner.spatial.space import SpatialSpace
+
+
+@pytest.fixture(scope="module")
+def space(ctx):
+    return SpatialSpace.for_scenario(ctx.scenario)
+
+
+@pytest.fixture(scope="module")
+def nearest(ctx, space):
+    return SpatialNearest(ctx.model, space)
+
+
+def brute(space, nodes, count, x):
+    d = space.distance(nodes[:count], x)
+    i = int(d.argmin())
+    return i, float(d[i])
+
+
+def same(a, b) -> bool:
+    """The same node and the same distance, bit for bit (NaN equal to NaN)."""
+    return a[0] == b[0] and np.float64(a[1]).tobytes() == np.float64(b[1]).tobytes()
+
+
+def test_sampled_nodes_and_seeds_give_the_brute_forces_node_and_distance(space, nearest):
+    rng = np.random.default_rng(5)
+    for m in (1, 2, 7, 100, 1500):
+        nodes = space.sample(rng, m)
+        for x in space.sample(rng, 40):
+            assert same(nearest.nearest(nodes, m, x), brute(space, nodes, m, x))
+
+
+def test_a_tree_of_close_nodes_gives_the_brute_forces_node(space, nearest):
+    """Nodes a search grows: small steps from one another, seeds close to them."""
+    rng = np.random.default_rng(6)
+    nodes = np.cumsum(1e-3 * rng.standard_normal((800, space.dim)), axis=0) + space.sample(rng, 1)
+    nodes[:, :4] /= np.linalg.norm(nodes[:, :4], axis=1, keepdims=True)
+    for i in rng.integers(0, len(nodes), 60):
+        x = nodes[i] + 1e-6 * rng.standard_normal(space.dim)
+        assert same(nearest.nearest(nodes, len(nodes), x), brute(space, nodes, len(nodes), x))
+
+
+def test_ties_go_to_the_lowest_index_and_a_query_at_a_node_is_at_distance_zero(space, nearest):
+    rng = np.random.default_rng(7)
+    nodes = space.sample(rng, 50)
+    nodes[[11, 30, 44]] = nodes[30]                   # three copies of one row
+    nodes[20, :4] = -nodes[30, :4]                     # and one with the opposite quaternion, a tie too
+    nodes[20, 4:] = nodes[30, 4:]
+    x = nodes[30] + 1e-9
+    assert nearest.nearest(nodes, 50, x)[0] == brute(space, nodes, 50, x)[0] == 11
+    at = nearest.nearest(nodes, 50, nodes[44])
+    assert same(at, brute(space, nodes, 50, nodes[44])) and at[0] == 11
+    assert at[1] < 1e-7           # not 0: |e|^2 of a sampled attitude is 1 within a unit, acos of that is not 0
+
+
+def test_attitudes_a_few_units_in_the_last_place_apart(space, nearest):
+    """Only the attitude differs, by angles of 1e-8 down to 1e-16 rad: the lower bound 8 (1 - c)
+    is within a relative 1e-16 of the metric there, and the two arccos disagree by a unit."""
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        base = space.sample(rng, 1)[0]
+        nodes = np.repeat(base[None, :], 64, axis=0)
+        angles = 10.0 ** rng.uniform(-16, -8, 64)
+        axis = rng.standard_normal((64, 3))
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        w, v = base[0], base[1:4]
+        half = angles / 2
+        nodes[:, 0] = np.cos(half) * w - np.sin(half) * (axis @ v)
+        nodes[:, 1:4] = np.cos(half)[:, None] * v + np.sin(half)[:, None] * (w * axis + np.cross(axis, v))
+        assert same(nearest.nearest(nodes, 64, base), brute(space, nodes, 64, base))
+
+
+def test_only_the_first_count_rows_are_searched_and_candidates_are_few(space, nearest):
+    rng = np.random.default_rng(9)
+    nodes = space.sample(rng, 300)
+    x = nodes[250] + 1e-7                             # nearest to a row past the count
+    assert same(nearest.nearest(nodes, 200, x), brute(space, nodes, 200, x))
+    assert nearest.nearest(nodes, 200, x)[0] < 200
+    counts = [nearest._fn(nearest._base(nodes), 300, nearest._x_addr, *nearest._addrs)
+              for nearest._x[:] in space.sample(rng, 20)]
+    assert 1 <= max(counts) <= 10
+
+
+def test_a_nan_gives_the_brute_forces_first_nan(space, nearest):
+    rng = np.random.default_rng(10)
+    nodes = space.sample(rng, 40)
+    x = space.sample(rng, 1)[0]
+    nodes[17, 12] = np.nan
+    assert same(nearest.nearest(nodes, 40, x), brute(space, nodes, 40, x)) and nearest.nearest(nodes, 40, x)[0] == 17
+    clean = space.sample(rng, 40)
+    x[5] = np.nan
+    assert same(nearest.nearest(clean, 40, x), brute(space, clean, 40, x))
+
+
+def test_bad_arguments_are_refused(ctx, space, nearest):
+    nodes = space.sample(np.random.default_rng(11), 10)
+    for count in (0, 11):
+        with pytest.raises(ValueError, match="count"):
+            nearest.nearest(nodes, count, nodes[0])
+    for bad in (nodes[:, :-1].copy(), np.asfortranarray(nodes), nodes.astype(np.float32)):
+        with pytest.raises(ValueError, match="C-contiguous float array of rows of 21"):
+            nearest.nearest(bad, 5, nodes[0])
+    other = SpatialSpace(n=3, q_low=space.q_low[:3], q_high=space.q_high[:3], rate_bound=space.rate_bound[:6],
+                         center=space.center, max_tilt=space.max_tilt)
+    with pytest.raises(ValueError, match="a model of 7 joints and a space of 3"):
+        SpatialNearest(ctx.model, other)
