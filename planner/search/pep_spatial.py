@@ -78,7 +78,17 @@ def sample_attitudes(center, max_tilt: float, count: int, rng: np.random.Generat
     out = np.empty((count, 4))
     out[0] = c
     out[1:, 0] = w * delta[:, 0] - delta[:, 1:] @ v
-    out[1:, 1:] = w * delta[:, 1:] + delta[:, :1] * v + np.cross(v, delta[:, 1:])
+    out[1:, 1:] = w * delta[:, 1:] + delta[:, :1] * v + _cross(v, delta[:, 1:])
+    return out
+
+
+def _cross(v: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``np.cross(v, d)`` of a 3-vector and rows of 3, by the same products and differences
+    (np.cross takes 60 us for its axis handling, a third of a two-attitude sample)."""
+    out = np.empty_like(d)
+    out[:, 0] = v[1] * d[:, 2] - v[2] * d[:, 1]
+    out[:, 1] = v[2] * d[:, 0] - v[0] * d[:, 2]
+    out[:, 2] = v[0] * d[:, 1] - v[1] * d[:, 0]
     return out
 
 

@@ -41,6 +41,23 @@ def test_attitude_angles_follow_the_haar_measure_of_the_ball():
     np.testing.assert_allclose((axes ** 2).mean(axis=0), 1 / 3, atol=0.03)
 
 
+def test_the_attitudes_are_the_quaternion_products_with_numpys_cross_to_the_last_bit():
+    """The sampler's written-out cross product is np.cross's, product for product."""
+    center, tilt = np.array([0.5, 0.5, -0.5, 0.5]), 0.4
+    for count in (2, 3, 50):
+        got = sample_attitudes(center, tilt, count, np.random.default_rng(count))
+        rng = np.random.default_rng(count)
+        grid = np.linspace(0.0, tilt, 4001)
+        angles = np.interp(rng.random(count - 1), (grid - np.sin(grid)) / (tilt - math.sin(tilt)), grid)
+        axes = rng.normal(size=(count - 1, 3))
+        axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+        delta = np.column_stack([np.cos(angles / 2), np.sin(angles / 2)[:, None] * axes])
+        w, v = center[0], center[1:]
+        vector = w * delta[:, 1:] + delta[:, :1] * v + np.cross(v, delta[:, 1:])
+        assert got[1:, 1:].tobytes() == vector.tobytes()
+        assert got[1:, 0].tobytes() == (w * delta[:, 0] - delta[:, 1:] @ v).tobytes()
+
+
 def test_one_attitude_is_the_centre_alone():
     center = np.array([1.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(sample_attitudes(center, 0.1, 1, np.random.default_rng(0)), center[None])
