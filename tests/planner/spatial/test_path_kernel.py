@@ -5,7 +5,8 @@ tolerances (each of the position, angle and tilt limits rejecting moves), a fine
 checkers at growing margins (the path's own limit, just past it, and one that rejects every move):
 the same moves and the same points to the last bit; the same on a real plan's path (spatial-handle,
 where moves are also rejected for collisions).  The dense check against SpatialContext.valid_path
-on stretches of the path, with and without their first point.  A NaN path (found before any
+on stretches of the path, with and without their first point, and on a segment whose collision
+lies between every eighth of its 64 subdivisions (a small sphere placed there).  A NaN path (found before any
 check, as NumPy does) and a wrong shape are refused."""
 from __future__ import annotations
 
@@ -148,3 +149,40 @@ def test_the_compiled_path_check_is_valid_path(ctx, kinked, extra, resolution):
         verdicts |= {want, edge}
     assert verdicts == ({True} if extra <= 0.105 else {True, False})   # the path's own limit: 0.105-0.106 m
     assert ctx.path_kernel(checker) is kernel                   # built once per checker
+
+
+def test_a_collision_between_coarse_samples_is_found_at_64_subdivisions(ctx, kinked):
+    """A long segment (64 subdivisions at a fine resolution) and a small sphere placed off the tip's
+    path between two of every eighth sample: the dense check finds it, as SpatialContext.valid_path
+    does, where eight subdivisions pass."""
+    from planner.scenario_spatial import SphereObstacle
+    from planner.validity.spatial import SpatialChecker
+    from planner.validity.spatial_compiled import CompiledSpatialChecker
+
+    ctx = dataclasses.replace(ctx, resolution=1e-4)
+    part = ctx.configs(kinked)[[0, 30]]
+    fine, coarse = ctx.dense(part), ctx.dense(part, 8)
+    assert len(fine) == 65 and ctx.valid_path(part)
+    tips = ctx.model.fn["tip_pose"].batch(fine[:, :4].copy(), fine[:, 4:].copy(), ctx.com)[:, :3]
+    out = np.cross(tips[37] - tips[35], tips[36] - ctx.com)
+    center = tips[36] + 0.1 * out / np.linalg.norm(out)        # sample 36 of 64: between 32 and 40
+    sc = ctx.scenario
+
+    def checker(radius):
+        obstacles = (*sc.obstacles, SphereObstacle(center=tuple(center), radius=radius))
+        return CompiledSpatialChecker(ctx.model, SpatialChecker(sc.robot, obstacles, sc.margin, ctx.allowed))
+
+    def largest_passing(states):
+        lo, hi = 0.0, 0.1
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if ctx.valid_configs(states, checker(mid)).all() else (lo, mid)
+        return lo
+
+    fine_radius, coarse_radius = largest_passing(fine), largest_passing(coarse)
+    assert fine_radius < coarse_radius
+    between = checker((fine_radius + coarse_radius) / 2)
+    assert ctx.valid_configs(coarse, between).all()
+    assert not ctx.valid_path(part, between)
+    assert not ctx.path_kernel(between).valid_path(part)
+    assert not ctx.path_kernel(between).valid_path(part, skip_first=True)
