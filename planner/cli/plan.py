@@ -127,7 +127,7 @@ def run_plan(args) -> int:
     smooth, refine = not args.no_smooth, not args.no_refine
     out = Path(args.out) if args.out else default_plan_folder(scenario, smooth=smooth, refine=refine, base=base)
     folder = ResultFolder.claim(out, result_kind(scenario))     # before planning: a bad --out costs nothing
-    with _plot_worker(plots=not args.no_plots and not spatial) as worker:
+    with _plot_worker(plots=not args.no_plots, kind=scenario.kind) as worker:
         if spatial:
             from ..spatial.pipeline import plan_spatial as plan
         else:
@@ -140,10 +140,10 @@ def run_plan(args) -> int:
     return exit_code(result.report)
 
 
-def _plot_worker(plots: bool):
-    """A worker that imports matplotlib while the plan runs and draws its figures, as a context
-    that stops it (a context of None where the figures, if any, are drawn in this process)."""
-    return (PlotWorker.start() if plots else None) or contextlib.nullcontext()
+def _plot_worker(plots: bool, kind: str = "planar"):
+    """A worker that imports matplotlib while the plan (of ``kind``) runs and draws its figures, as
+    a context that stops it (a context of None where the figures, if any, are drawn in this process)."""
+    return (PlotWorker.start(kind=kind) if plots else None) or contextlib.nullcontext()
 
 
 def run_demo(args) -> int:

@@ -45,8 +45,8 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
     plots, animate : bool
         Also write the scene and time-history plots, and the GIF animation.
     plot_worker : planner.plots.background.PlotWorker, optional
-        A worker that draws a planar plan's figures while this writes the report and the
-        trajectory (default: drawn here, after them).
+        A worker (of the plan's kind) that draws the figures while this writes the report and
+        the trajectory (default: drawn here, after them).
 
     Returns
     -------
@@ -57,7 +57,7 @@ def write_plan_result(result, out: Path | str | ResultFolder, *, plots: bool = T
     folder = out if isinstance(out, ResultFolder) else ResultFolder.claim(out, result_kind(result))
     report = result.report.as_dict()
     report["scenario_file"] = display_path(report["scenario_file"])
-    parallel = plots and not spatial and plot_worker is not None
+    parallel = plots and plot_worker is not None
     with folder.writing() as tmp:
         try:
             if parallel:

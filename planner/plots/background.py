@@ -1,4 +1,5 @@
-"""A plan's figures drawn by a worker process started before the plan.
+"""A plan's figures drawn by a worker process started before the plan (a planar plan's, or a
+spatial one's: :data:`KINDS`).
 
 Importing matplotlib takes about a third of a second and drawing the two figures about half a
 second; ``spacerrt plan`` starts this worker before it plans, so that it imports matplotlib while
@@ -21,6 +22,7 @@ that forked it ends, so neither draws on for a command that is gone.
 from __future__ import annotations
 
 import ctypes
+import importlib
 import multiprocessing
 import os
 import pickle
@@ -30,10 +32,14 @@ import traceback
 from pathlib import Path
 
 from .plan_data import plan_figure_data
+from .spatial_data import spatial_figure_data
 
-__all__ = ["PlotWorker", "PlotWorkerError"]
+__all__ = ["PlotWorker", "PlotWorkerError", "KINDS"]
 
 _STOPS = {signal.SIGINT, signal.SIGTERM}   # blocked across the fork: the worker sets its own handlers first
+
+KINDS = {"planar": ("planner.plots.plan", plan_figure_data), "spatial": ("planner.plots.spatial", spatial_figure_data)}
+"""A plan's kind: the figure module the worker imports, and what the command sends it of a result."""
 
 
 class PlotWorkerError(RuntimeError):
@@ -41,8 +47,8 @@ class PlotWorkerError(RuntimeError):
     killed, or its exception does not pickle); the message has the traceback or exit status."""
 
 
-def _serve(conn, command_end, command: int) -> None:
-    """The worker: import the figure code, wait for one job, draw it with its helper, answer."""
+def _serve(conn, command_end, command: int, module: str) -> None:
+    """The worker: import the figure code ``module``, wait for one job, draw it with its helper, answer."""
     command_end.close()      # the command's end, held here too, would hide the command's exit from recv
     _die_with(command)
     leads = _lead_own_group()
@@ -51,7 +57,7 @@ def _serve(conn, command_end, command: int) -> None:
     signal.signal(signal.SIGTTOU, signal.SIG_IGN)     # a background group may still write to the terminal
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPS)
     try:
-        from . import plan as figures  # the import this worker exists to do early
+        figures = importlib.import_module(module)     # the import this worker exists to do early
     except BaseException as exc:                      # noqa: BLE001 - answered when the figures arrive
         figures, failure = None, _failure(exc)
     frames = {}
@@ -188,26 +194,29 @@ class PlotWorker:
     helper at once (they have written nothing the command keeps).  The worker leads a process
     group of its own, so the terminal's Ctrl-C does not reach it."""
 
-    def __init__(self, process: multiprocessing.Process, conn, parallel: int):
-        self.process, self._conn, self.parallel = process, conn, parallel
+    def __init__(self, process: multiprocessing.Process, conn, parallel: int, kind: str = "planar"):
+        self.process, self._conn, self.parallel, self.kind = process, conn, parallel, kind
         self.pid = process.pid
         self.exitcode: int | None = None          # once closed
         self._answered = self._closed = False
 
     @classmethod
-    def start(cls, parallel: int = 2, *, refuse_beside_threads: bool = True) -> "PlotWorker | None":
-        """Fork the worker, or return None where that is not possible or not worth it.
+    def start(cls, parallel: int = 2, *, kind: str = "planar", refuse_beside_threads: bool = True
+              ) -> "PlotWorker | None":
+        """Fork the worker for the figures of a plan of ``kind`` (a key of :data:`KINDS`), or return
+        None where that is not possible or not worth it.
 
         ``refuse_beside_threads=False`` forks even with other threads running (the test suite's,
         whose threads are idle daemons): a thread holding a lock at the fork would leave the
         worker waiting for it."""
+        module = KINDS[kind][0]
         if "fork" not in multiprocessing.get_all_start_methods() or _cores() < 2:
             return None
         if refuse_beside_threads and threading.active_count() > 1:
             return None
         ctx = multiprocessing.get_context("fork")
         parent_end, child_end = ctx.Pipe()
-        process = ctx.Process(target=_serve, args=(child_end, parent_end, os.getpid()), daemon=True,
+        process = ctx.Process(target=_serve, args=(child_end, parent_end, os.getpid(), module), daemon=True,
                               name="spacerrt-plots")
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOPS)
         try:
@@ -224,7 +233,7 @@ class PlotWorker:
                 os.setpgid(process.pid, process.pid)  # as the worker does: whichever runs first
             except OSError:                           # it did already (or may not): either way done
                 pass
-            return cls(process, parent_end, max(1, parallel))
+            return cls(process, parent_end, max(1, parallel), kind)
         except BaseException:
             process.kill()
             process.join()
@@ -233,11 +242,13 @@ class PlotWorker:
 
     def submit(self, result, folder: Path | str, names: list[str]) -> None:
         """Send the figures ``names`` (:func:`planner.plots.plan_data.figure_names`, slowest first)
-        of ``result``: the first ``parallel - 1`` to a process each, the rest to the last."""
+        of ``result`` (a plan of the worker's kind): the first ``parallel - 1`` to a process each,
+        the rest to the last."""
         k = min(self.parallel, len(names))
         shares = [names[i:i + 1] for i in range(k - 1)] + [names[k - 1:]]
+        data = KINDS[self.kind][1](result)
         try:
-            self._conn.send((plan_figure_data(result), Path(folder), shares))
+            self._conn.send((data, Path(folder), shares))
         except OSError:                               # it died before the figures reached it
             self.process.join()
             raise PlotWorkerError(f"the plotting process ended (exit code {self.process.exitcode}) before "

@@ -1,10 +1,15 @@
 """Figures of one spatial planning result: the 3-D scene at several instants with the tip path,
 the time histories of attitude, joints and torques, and an optional GIF animation.
 
-Every function takes a :class:`planner.spatial.pipeline.SpatialPlanResult` and writes one file.
+Every function takes a :class:`planner.spatial.pipeline.SpatialPlanResult` or the
+:class:`planner.plots.spatial_data.SpatialFigureData` taken from one; ``plot_*`` and
+``animate_spatial`` write one file, ``draw_*`` return the figure they save.  ``FIGURES``,
+``FRAMES``, ``write_figure`` and ``figure_png`` are what the plot worker calls
+(:mod:`planner.plots.background`), as for a planar plan's figures.
 """
 from __future__ import annotations
 
+import io
 import itertools
 import math
 from pathlib import Path
@@ -14,8 +19,11 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 
 from ..spatial.quaternion import quat_angle
 from .scene import new_figure
+from .spatial_data import spatial_figure_data
 
-__all__ = ["plot_spatial_scene", "plot_spatial_time_histories", "animate_spatial", "write_spatial_plots"]
+__all__ = ["plot_spatial_scene", "plot_spatial_time_histories", "animate_spatial", "write_spatial_plots",
+           "draw_spatial_scene", "draw_spatial_time_histories", "write_figure", "figure_png", "FIGURES", "FRAMES",
+           "PNG_FIGURES"]
 
 _SNAPSHOTS = 5                      # arm snapshots: start, end and 3 between
 _MAX_FRAMES = 120
@@ -43,11 +51,6 @@ def _satellite_edges(result, k: int):
     for b in sat.boxes:
         edges += _box_edges(c + R @ np.asarray(b.center), R @ np.asarray(b.rotation), b.size)
     return edges
-
-
-def _points(result) -> np.ndarray:
-    traj = result.trajectory
-    return result.model.fn["joint_positions"].batch(traj.attitude, traj.q, result.context.com)
 
 
 def _draw_obstacles(ax, result):
@@ -96,9 +99,19 @@ def _title(result) -> str:
             f"tilt {math.degrees(r.final.satellite_tilt_rad):.2f}°")
 
 
-def plot_spatial_scene(result, path: Path | str, dpi: int = 120) -> Path:
+_SCENE_DPI, _HISTORIES_DPI = 120, 110
+
+
+def plot_spatial_scene(result, path: Path | str, dpi: int = _SCENE_DPI) -> Path:
     """The scene: satellite and arm at several instants (fading), obstacles, tip path, goal."""
-    traj, points = result.trajectory, _points(result)
+    draw_spatial_scene(result).savefig(path, dpi=dpi)
+    return Path(path)
+
+
+def draw_spatial_scene(result):
+    """The figure :func:`plot_spatial_scene` saves."""
+    result = spatial_figure_data(result)
+    traj, points = result.trajectory, result.points
     fig = new_figure(8.0, 7.0)
     ax = fig.add_subplot(projection="3d")
     _draw_obstacles(ax, result)
@@ -116,8 +129,7 @@ def plot_spatial_scene(result, path: Path | str, dpi: int = 120) -> Path:
                                     _bus_corners(result)]))
     ax.set_title(_title(result), fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    return Path(path)
+    return fig
 
 
 def _rpy(e) -> np.ndarray:
@@ -129,8 +141,15 @@ def _rpy(e) -> np.ndarray:
     return np.degrees(np.column_stack([roll, pitch, yaw]))
 
 
-def plot_spatial_time_histories(result, path: Path | str, dpi: int = 110) -> Path:
+def plot_spatial_time_histories(result, path: Path | str, dpi: int = _HISTORIES_DPI) -> Path:
     """Satellite attitude (roll, pitch, yaw) and tilt, joint angles, joint torques, distance to the goal."""
+    draw_spatial_time_histories(result).savefig(path, dpi=dpi)
+    return Path(path)
+
+
+def draw_spatial_time_histories(result):
+    """The figure :func:`plot_spatial_time_histories` saves (it reads the trajectory, scenario and
+    report only: a result or its figure data)."""
     traj, sc = result.trajectory, result.scenario
     fig = new_figure(8.0, 9.0)
     axes = fig.subplots(4, 1, sharex=True)
@@ -153,13 +172,13 @@ def plot_spatial_time_histories(result, path: Path | str, dpi: int = 110) -> Pat
         ax.grid(True, linewidth=0.4, alpha=0.5)
     axes[0].set_title(_title(result), fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    return Path(path)
+    return fig
 
 
 def animate_spatial(result, path: Path | str, fps: int = 15, dpi: int = 70) -> Path:
     """A GIF of the satellite and arm moving along the delivered trajectory (at most 120 frames)."""
-    traj, points = result.trajectory, _points(result)
+    result = spatial_figure_data(result)
+    traj, points = result.trajectory, result.points
     frames = np.unique(np.round(np.linspace(0, len(traj.t) - 1, min(_MAX_FRAMES, len(traj.t)))).astype(int))
     fig = new_figure(6.0, 5.5)
     ax = fig.add_subplot(projection="3d")
@@ -189,9 +208,36 @@ def animate_spatial(result, path: Path | str, fps: int = 15, dpi: int = 70) -> P
 
 def write_spatial_plots(result, out_dir: Path | str, animate: bool = False) -> list[Path]:
     """Write ``scene.png``, ``time_histories.png`` (and ``animation.gif``) into ``out_dir``."""
-    out = Path(out_dir)
-    written = [plot_spatial_scene(result, out / "scene.png"), plot_spatial_time_histories(result,
-                                                                                          out / "time_histories.png")]
+    out, data = Path(out_dir), spatial_figure_data(result)
+    written = [plot_spatial_scene(data, out / "scene.png"), plot_spatial_time_histories(data,
+                                                                                        out / "time_histories.png")]
     if animate:
-        written.append(animate_spatial(result, out / "animation.gif"))
+        written.append(animate_spatial(data, out / "animation.gif"))
     return written
+
+
+FIGURES = {"animation.gif": animate_spatial, "time_histories.png": plot_spatial_time_histories,
+           "scene.png": plot_spatial_scene}
+"""What writes each of :data:`planner.plots.plan_data.FIGURE_FILES` for a spatial plan."""
+
+FRAMES: dict = {}
+"""Figures started before their data: none (the scene's axes depend on the plan's extent, and the
+time histories' layout is measured by ``tight_layout``)."""
+
+PNG_FIGURES = {"time_histories.png": (draw_spatial_time_histories, _HISTORIES_DPI),
+               "scene.png": (draw_spatial_scene, _SCENE_DPI)}
+"""The figures :func:`figure_png` renders: how each is drawn, at what resolution."""
+
+
+def write_figure(data, out_dir: Path | str, name: str, frame=None) -> Path:
+    """Write the figure ``name`` (one of :data:`planner.plots.plan_data.FIGURE_FILES`) into ``out_dir``
+    (``frame``: none is ever made, see :data:`FRAMES`)."""
+    return FIGURES[name](data, Path(out_dir) / name)
+
+
+def figure_png(data, name: str) -> bytes:
+    """The PNG file ``name`` (a key of :data:`PNG_FIGURES`) in memory, the bytes :func:`write_figure` writes."""
+    draw, dpi = PNG_FIGURES[name]
+    buffer = io.BytesIO()
+    draw(data).savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()

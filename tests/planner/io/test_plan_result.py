@@ -154,6 +154,22 @@ def test_a_failed_plot_worker_leaves_no_result_folder_and_is_closed_first(tmp_pa
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_spatial_plan_has_its_figures_drawn_by_the_worker_too(tmp_path, monkeypatch):
+    import planner.plots.spatial as spatial_plots
+    monkeypatch.setattr(spatial_plots, "write_spatial_plots", lambda *a, **k: pytest.fail("drawn in-process"))
+    n, samples = 7, 4
+    traj = SimpleNamespace(**{k: np.zeros((samples, w)) for k, w in (("attitude", 4), ("q", n), ("dq", n),
+                                                                      ("omega", 3), ("sat_position", 3), ("tip", 7),
+                                                                      ("torque", n))}, t=np.arange(samples) * 0.5)
+    report = {"format": SPATIAL_PLAN_RESULT.format, "scenario_file": "s.toml"}
+    result = SimpleNamespace(kind="spatial", report=SimpleNamespace(as_dict=lambda: dict(report)), trajectory=traj)
+    worker = _Worker()
+    out = write_plan_result(result, tmp_path / "spatial", plots=True, plot_worker=worker)
+    assert [c[0] for c in worker.calls] == ["submit", "wait"] and worker.calls[0][2] == ["time_histories.png",
+                                                                                            "scene.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["report.json", "trajectory.csv"]
+
+
 def test_the_plot_worker_is_not_used_without_plots(tmp_path):
     worker = _Worker()
     write_plan_result(planar_result(), tmp_path / "plan", plots=False, plot_worker=worker)

@@ -1,5 +1,6 @@
 """planner.plots.background: the forked worker (and the helper it forks) draw a plan's figures
-into the folder given, byte for byte what the command's own process draws; a failure reaches the
+into the folder given, byte for byte what the command's own process draws (a planar plan's and a
+spatial one's; each kind's figure module has what the worker calls); a failure reaches the
 caller with its exception type and traceback (a failed import of the figure code included), a
 killed worker or helper as PlotWorkerError; closing kills an unfinished worker and its helper at
 once; the worker ends when the command dies; Ctrl-C is left to the command; no worker is forked
@@ -83,6 +84,52 @@ def test_the_worker_draws_the_same_files_as_this_process(data, tmp_path, paralle
     for name in names:
         assert (there / name).read_bytes() == (here / name).read_bytes(), name
     assert sorted(p.name for p in there.iterdir()) == sorted(names)
+
+
+@pytest.fixture(scope="module")
+def spatial_data():
+    """A spatial plan's figure inputs: spatial-handle's Panda on a straight timed move."""
+    import math
+
+    from timed_moves import SPATIAL_HANDLE, spatial_move
+
+    from planner.plots.spatial_data import spatial_figure_data
+    from planner.report import PlanStatus
+    from planner.spatial.context import SpatialTipErrors
+
+    scenario, model, com, traj = spatial_move(SPATIAL_HANDLE, 0.3, 4, 2.0, 5.0)
+    report = SimpleNamespace(scenario=scenario.name, planner="birrt-pvm", seed=2, status=PlanStatus.PROPER,
+                             final=SpatialTipErrors(0.001, math.radians(0.5), math.radians(1.25)))
+    return spatial_figure_data(SimpleNamespace(scenario=scenario, model=model, context=SimpleNamespace(com=com),
+                                               trajectory=traj, report=report))
+
+
+@pytest.mark.parametrize("parallel", [1, 2])
+def test_the_spatial_worker_draws_the_same_files_as_this_process(spatial_data, tmp_path, parallel):
+    from planner.plots import spatial as spatial_figures
+
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    names = figure_names(animate=False)
+    for name in names:
+        spatial_figures.write_figure(spatial_data, here, name)
+    with start(parallel=parallel, kind="spatial") as worker:
+        worker.submit(spatial_data, there, names)
+        assert [p.name for p in worker.wait()] == names
+    for name in names:
+        assert (there / name).read_bytes() == (here / name).read_bytes(), name
+    assert sorted(p.name for p in there.iterdir()) == sorted(names)
+
+
+def test_each_kinds_figure_module_has_what_the_worker_calls():
+    import importlib
+    for kind, (module, data) in background.KINDS.items():
+        figures_of_kind = importlib.import_module(module)
+        assert set(figures_of_kind.FIGURES) == set(figure_names(animate=True)), kind
+        assert set(figures_of_kind.PNG_FIGURES) == set(figure_names(animate=False)), kind
+        assert set(figures_of_kind.FRAMES) <= set(figures_of_kind.PNG_FIGURES), kind
+        assert callable(figures_of_kind.write_figure) and callable(figures_of_kind.figure_png) and callable(data)
 
 
 def test_a_failure_is_raised_with_its_type_and_traceback_from_the_helper_too(data, tmp_path):
