@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .settings import REFINE_KINDS, SEPARATION_PREFIX
+from .settings import REFINE_KINDS, SEPARATION_PREFIX, SPATIAL_REFINE_KINDS
 
 __all__ = ["BlockDerivatives", "block_derivatives", "satellite_angle_residual", "generated_refine_functions",
+           "spatial_attitude_residual", "generated_spatial_refine_functions", "SPATIAL_REFINE_KINDS", "sx_quat_mul",
            "REFINE_KINDS", "MovingGroup", "moving_groups", "satellite_corners", "separation_residual",
            "separation_kinds", "separation_kind_names", "generated_separation_functions", "SEPARATION_PREFIX",
            "OBSTACLE_CORNERS", "separation_docs"]
@@ -70,19 +71,55 @@ def satellite_angle_residual(increment: ca.Function, n: int) -> ca.Function:
     return ca.Function("dynamics", [z, p], [z[2 * n + 1] - z[n] - inc])
 
 
-def _compiled_forms(fn: ca.Function, names, parameters: bool) -> list[ca.Function]:
-    """A block's residual, Jacobian nonzeros and Hessian nonzeros (:func:`block_derivatives`) as
-    functions ``names`` of (z[, p]) and (z[, p], l): with ``parameters`` p is an input, else the
-    block has none and it is left out."""
-    d = block_derivatives(fn)
+def sx_quat_mul(a, b):
+    """The quaternion product a ⊗ b of two 4-vectors (SX or DM), (w, x, y, z)."""
+    return ca.vertcat(a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                      a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                      a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                      a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+
+
+def spatial_attitude_residual(rate_map: ca.Function, n: int) -> ca.Function:
+    """The spatial refinement's attitude defect of one segment: (q_k, ε_k, q_k+1, ε_k+1), no
+    parameters -> ε_k+1 − normalised(ε_k ⊗ δ), δ one RK4 step of δ̇ = ½ δ ⊗ (0, J_ω(q(s)) Δq)
+    along the straight joint segment (``rate_map``: the model's ``sat_rate_map``, J_ω(q))."""
+    z, p = ca.SX.sym("z", 2 * (n + 4)), ca.SX.sym("p", 0)
+    q0, e0, q1, e1 = z[:n], z[n:n + 4], z[n + 4:2 * n + 4], z[2 * n + 4:]
+    dq = q1 - q0
+    w0, wm, w1 = (rate_map(q0 + s * dq) @ dq for s in (0.0, 0.5, 1.0))
+    one = ca.DM([1.0, 0.0, 0.0, 0.0])
+
+    def rate(d, w):
+        return 0.5 * sx_quat_mul(d, ca.vertcat(0, w))
+    k1 = rate(one, w0)
+    k2 = rate(one + 0.5 * k1, wm)
+    k3 = rate(one + 0.5 * k2, wm)
+    k4 = rate(one + k3, w1)
+    delta = one + (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    nxt = sx_quat_mul(e0, delta / ca.norm_2(delta))
+    return ca.Function("attitude", [z, p], [e1 - nxt])
+
+
+def _compiled_forms(fn: ca.Function, names, parameters: bool, curvature: bool = True) -> list[ca.Function]:
+    """A block's residual, Jacobian nonzeros and (with ``curvature``) Hessian nonzeros
+    (:func:`block_derivatives`) as functions ``names`` of (z[, p]) and (z[, p], l): with
+    ``parameters`` p is an input, else the block has none and it is left out."""
+    d = block_derivatives(fn, curvature)
     z, p, l = (ca.SX.sym(name, size) for name, size in
                (("z", fn.size1_in(0)), ("p", fn.size1_in(1)), ("l", fn.size1_out(0))))
     zp, zp_names = ([z, p], ["z", "p"]) if parameters else ([z], ["z"])
-    outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l))
+    outs = (fn(z, p), d.jacobian(z, p), d.hessian(z, p, l) if curvature else None)
     ins = ((zp, zp_names), (zp, zp_names), (zp + [l], zp_names + ["l"]))
     # cse merges repeated subexpressions only, so the values are those of the uncompressed graph.
     return [ca.Function(name, i, [ca.cse(ca.densify(o))], i_names, ["values"])
             for name, (i, i_names), o in zip(names, ins, outs)]
+
+
+def generated_spatial_refine_functions(prefix: str, rate_map: ca.Function, n: int) -> list[ca.Function]:
+    """The compiled form of a spatial model's attitude block: ``<prefix>refine_attitude(z)`` and
+    ``..._jacobian(z)`` (the refinement leaves its curvature out of the Hessian: no Hessian)."""
+    return _compiled_forms(spatial_attitude_residual(rate_map, n), [prefix + k for k in SPATIAL_REFINE_KINDS],
+                           False, curvature=False)
 
 
 def generated_refine_functions(prefix: str, increment: ca.Function, n: int) -> list[ca.Function]:

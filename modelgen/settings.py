@@ -1,7 +1,7 @@
 """Generator and build settings (imported without SymPy or CasADi): the generator's are part of the
 cache key; the machine flags (NATIVE_FLAGS, LIBRARY_FLAGS) only of the build stamp."""
 
-GENERATOR_VERSION = "15"
+GENERATOR_VERSION = "16"
 # Every translation unit; the optimisation level per unit below.  -fopenmp-simd honours the lane
 # unit's `#pragma omp simd` loops (and nothing else: no OpenMP runtime, no threads).
 CFLAGS = ("-fPIC", "-std=c99", "-fopenmp-simd")
@@ -44,6 +44,9 @@ PORTABLE_ENV = "SPACERRT_PORTABLE_BUILD"
 """Set to 1 to build without :data:`NATIVE_FLAGS` (a library for any CPU of the architecture)."""
 REFINE_KINDS = ("refine_sat_angle", "refine_sat_angle_jacobian", "refine_sat_angle_hessian")
 """The refinement's satellite-angle block, compiled into planar models (:mod:`modelgen.nlp_blocks`)."""
+SPATIAL_REFINE_KINDS = ("refine_attitude", "refine_attitude_jacobian")
+"""The spatial refinement's attitude block, compiled into spatial models (:mod:`modelgen.nlp_blocks`):
+its residual and Jacobian (the refinement leaves its curvature out)."""
 SEPARATION_PREFIX = "refine_sep_"
 """Kinds of the refinement's compiled separation blocks: ``refine_sep_<pair kind>`` and its
 ``_jacobian`` and ``_hessian`` (:mod:`modelgen.nlp_blocks`)."""
@@ -56,7 +59,9 @@ in CasADi's virtual machine): their C grows fast with the joints (a 10-joint mod
 104 s to generate and compile instead of 18.5 s)."""
 REFINE_OPT_MAX_JOINTS = 3
 """The refinement's compiled blocks go to the -O1 unit only in models of up to this many joints
-(the paper's 3-joint robot); in larger ones they stay in the -O0 unit.  -O1 makes them about three
+(the paper's 3-joint robot); in larger ones they stay in the -O0 unit (the 7-joint spatial
+attitude block's Jacobian: 22 s to compile at -O1 against 3 s, 4.4 ms an evaluation over 199
+segments against 13.8, and 64 in CasADi's virtual machine).  -O1 makes them about three
 times faster, but their C grows fast with the joints: the 5-joint model took 6.4 s to compile
 with them at -O1 instead of 2.4 s, and the test suite builds about twenty models."""
 
@@ -64,7 +69,7 @@ with them at -O1 instead of 2.4 s, and the test suite builds about twenty models
 def opt_group(kind: str, joints: int) -> str:
     """The suffix of the translation unit a generated function of this kind goes to, in a model
     of ``joints`` joints."""
-    if kind in REFINE_KINDS or kind.startswith(SEPARATION_PREFIX):
+    if kind in REFINE_KINDS or kind in SPATIAL_REFINE_KINDS or kind.startswith(SEPARATION_PREFIX):
         return "_refine" if joints <= REFINE_OPT_MAX_JOINTS else "_other"
     return "_verify" if kind in VERIFY_KINDS else "_other" if kind in OTHER_KINDS else ""
 

@@ -68,7 +68,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .settings import RK4_SUBSTEPS
+from .nlp_blocks import generated_spatial_refine_functions
+from .settings import RK4_SUBSTEPS, SPATIAL_REFINE_KINDS
 from .spatial_chain import Chain
 from .spatial_math import (
     SNAP_BELOW,
@@ -90,7 +91,9 @@ __all__ = ["FUNCTION_DOCS", "ATTITUDE_STEPS", "SETTINGS", "build_spatial_functio
 
 ATTITUDE_STEPS = 16     # RK4 steps of attitude_increment along one joint segment (error ~2e-8 for a 45 deg turn)
 SETTINGS = {"attitude_steps": ATTITUDE_STEPS, "snap_below": SNAP_BELOW}   # part of the cache key
-NOT_SERIALIZED = ("propagate", "extend_pvm", "attitude_increment")   # MX graphs the planner's C calls
+# MX graphs the planner's C calls, and the refinement's compiled block (derived again from
+# sat_rate_map where the planner needs it symbolically).
+NOT_SERIALIZED = ("propagate", "extend_pvm", "attitude_increment", *SPATIAL_REFINE_KINDS)
 
 
 def node_size(n: int) -> int:
@@ -122,6 +125,9 @@ FUNCTION_DOCS = {
     "attitude_increment": "δ with ε(q1) = ε(q0) ⊗ δ along the straight joint path q0 -> q1 (quaternion, 4)",
     "pep_residual": "the PEP search's residual at a goal tip pose: tip position error and R(tip) - R(goal) "
                     "(12), and its Jacobian in q (12 x n)",
+    "refine_attitude": "refinement NLP: the attitude defect of one segment, z = (q_k, e_k, q_k+1, e_k+1) "
+                       "(modelgen.nlp_blocks.spatial_attitude_residual) (4)",
+    "refine_attitude_jacobian": "refinement NLP: the nonzeros of that defect's Jacobian in z",
 }
 
 
@@ -320,6 +326,7 @@ def build_spatial_functions(robot: SpatialRobot) -> list[ca.Function]:
         outs = [ca.cse(d(o)) for o in outs]
         funcs.append(ca.Function(f"{name}_{kind}", ins, outs, in_names, out_names))
     funcs += [propagate, extend, increment, _pep_residual(name, funcs[list(specs).index("tip_pose")], e, q, com)]
+    funcs += generated_spatial_refine_functions(f"{name}_", funcs[list(specs).index("sat_rate_map")], n)
     assert [f.name()[len(name) + 1:] for f in funcs] == list(FUNCTION_DOCS)
     return funcs
 

@@ -34,7 +34,7 @@ class Block:
     par: np.ndarray           # (N, npar) parameters per instance
     curvature: bool = True    # False: its constraints' curvature is left out of the Lagrangian's Hessian
                               # (nearly linear constraints whose second derivatives cost more than they help)
-    compiled: tuple | None = None   # (residual, Jacobian, Hessian): casadi.Functions of z (p, l), compiled
+    compiled: tuple | None = None   # (residual, Jacobian[, Hessian]): casadi.Functions of z (p, l), compiled
     derivatives: BlockDerivatives | None = None     # of fn, if the caller keeps them from one solve to the next
 
 
@@ -80,11 +80,12 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
         # that jac_g must also return is the compiled residual where there is one (the cheaper).
         g_sym = fn.map(N)(Z, Pm)
         if b.compiled is not None:
-            # Compiled functions of z and l take the parameters too where fn has any.
-            residual, jacobian, hessian = (f.map(N) for f in b.compiled)
+            # Compiled functions of z and l take the parameters too where fn has any; a block
+            # without curvature has no compiled Hessian.
+            residual, jacobian = (f.map(N) for f in b.compiled[:2])
             zp = (Z, Pm) if residual.n_in() == 2 else (Z,)
             g_vals, jac_vals = residual(*zp), jacobian(*zp)
-            hess_vals = hessian(*zp, L) if hr else None
+            hess_vals = b.compiled[2].map(N)(*zp, L) if hr else None
         else:
             g_vals, jac_vals = g_sym, deriv.jacobian.map(N)(Z, Pm)
             hess_vals = deriv.hessian.map(N)(Z, Pm, L) if hr else None

@@ -79,7 +79,8 @@ from ..validity import CollisionChecker
 from .nlp import Block, build_solver, sparsity_from_triplets
 from .separation import pair_separations, waypoint_geometry
 
-__all__ = ["RefineOptions", "RefinementProblem", "Solution", "DEFAULT_SMOOTHNESS_WEIGHT", "objective_hessian"]
+__all__ = ["RefineOptions", "RefinementProblem", "Solution", "DEFAULT_SMOOTHNESS_WEIGHT", "objective_hessian",
+           "compiled_block"]
 
 DEFAULT_SMOOTHNESS_WEIGHT = 1e-3
 """w of the objective: weight of the change's curvature (per unit path parameter) against its size."""
@@ -135,7 +136,7 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
     return ca.DM(sp, np.tile(A[r, c], n)[order])
 
 
-def _compiled_block(model, kinds=REFINE_KINDS):
+def compiled_block(model, kinds=REFINE_KINDS):
     """The model's compiled residual and derivatives of one block (the generated ``kinds``: the
     satellite-angle block's, or a separation block's) as CasADi external functions of its
     library, or None: a model without them, or a library on disk whose functions no longer have
@@ -184,7 +185,7 @@ class _BlockForms:
 
 
 def _block_forms(model, fn, kinds) -> _BlockForms:
-    return _BlockForms(fn, block_derivatives(fn), _compiled_block(model, kinds))
+    return _BlockForms(fn, block_derivatives(fn), compiled_block(model, kinds))
 
 
 def _separation_kind(model, kind: str) -> _BlockForms:

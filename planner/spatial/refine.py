@@ -36,9 +36,11 @@ from dataclasses import asdict
 import casadi as ca
 import numpy as np
 
+from modelgen.nlp_blocks import SPATIAL_REFINE_KINDS, block_derivatives, spatial_attitude_residual, sx_quat_mul
+
 from ..path.smooth import cosine_resample
 from ..refine.nlp import Block, build_solver
-from ..refine.problem import DEFAULT_SMOOTHNESS_WEIGHT, objective_hessian
+from ..refine.problem import DEFAULT_SMOOTHNESS_WEIGHT, compiled_block, objective_hessian
 from .context import SpatialContext, SpatialTipErrors
 
 __all__ = ["refine_spatial", "clearance_constraints", "TRUST_RADIUS"]
@@ -50,31 +52,16 @@ _BOUND_SHRINK = 1e-7
 REFERENCE_STEPS = 16                # states per segment of the input's clearance
 
 
-def _qmul(a, b):
-    return ca.vertcat(a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-                      a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-                      a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-                      a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+def _attitude_block(model, n: int) -> tuple:
+    """The attitude defect of a segment (:func:`modelgen.nlp_blocks.spatial_attitude_residual`): its
+    SX function, its Jacobian, and the model's compiled residual and Jacobian where it has them
+    (every spatial model built by this generator, else None); built once per loaded model."""
+    return model.derive(("refine spatial attitude",), lambda: _attitude_forms(model, n))
 
 
-def _attitude_block(model, n: int) -> ca.Function:
-    """(q_k, ε_k, q_k+1, ε_k+1) -> ε_k+1 − normalised(ε_k ⊗ δ(q_k, q_k+1))."""
-    z, p = ca.SX.sym("z", 2 * (n + 4)), ca.SX.sym("p", 0)
-    q0, e0, q1, e1 = z[:n], z[n:n + 4], z[n + 4:2 * n + 4], z[2 * n + 4:]
-    jw = model.casadi("sat_rate_map")
-    dq = q1 - q0
-    w0, wm, w1 = (jw(q0 + s * dq) @ dq for s in (0.0, 0.5, 1.0))
-    one = ca.DM([1.0, 0.0, 0.0, 0.0])
-
-    def rate(d, w):
-        return 0.5 * _qmul(d, ca.vertcat(0, w))
-    k1 = rate(one, w0)
-    k2 = rate(one + 0.5 * k1, wm)
-    k3 = rate(one + 0.5 * k2, wm)
-    k4 = rate(one + k3, w1)
-    delta = one + (k1 + 2 * k2 + 2 * k3 + k4) / 6
-    nxt = _qmul(e0, delta / ca.norm_2(delta))
-    return ca.Function("attitude", [z, p], [e1 - nxt])
+def _attitude_forms(model, n: int):
+    fn = spatial_attitude_residual(model.casadi("sat_rate_map"), n)
+    return fn, block_derivatives(fn, curvature=False), compiled_block(model, SPATIAL_REFINE_KINDS)
 
 
 def _tip_block(model, n: int, com, goal) -> ca.Function:
@@ -82,7 +69,7 @@ def _tip_block(model, n: int, com, goal) -> ca.Function:
     z, p = ca.SX.sym("z", n + 4), ca.SX.sym("p", 0)
     pose = model.casadi("tip_pose")(z[n:], z[:n], ca.DM(com))
     g = np.asarray(goal.tip_quat, dtype=float)
-    rel = _qmul(ca.DM([g[0], -g[1], -g[2], -g[3]]), pose[3:])
+    rel = sx_quat_mul(ca.DM([g[0], -g[1], -g[2], -g[3]]), pose[3:])
     return ca.Function("tip", [z, p], [ca.vertcat(pose[:3] - ca.DM(goal.tip_position), rel[1:])])
 
 
@@ -142,7 +129,9 @@ class _Problem:
         last = np.arange((K - 1) * w, K * w)[None, :]
         # The attitude defects are nearly linear over a refinement's small changes; their curvature
         # (second derivatives of J_ω) costs most of an iteration and is left out of the Hessian.
-        self.blocks = [Block(_attitude_block(ctx.model, n), seg, np.zeros((K - 1, 0)), curvature=False),
+        fn, derivatives, compiled = _attitude_block(ctx.model, n)
+        self.blocks = [Block(fn, seg, np.zeros((K - 1, 0)), curvature=False, compiled=compiled,
+                             derivatives=derivatives),
                        Block(_tip_block(ctx.model, n, ctx.com, ctx.goal), last, np.zeros((1, 0))),
                        Block(_tilt_block(ctx.e0, ctx.goal.satellite_max_tilt), last[:, n:], np.zeros((1, 0)))]
         self.n_eq = 4 * (K - 1) + 6

@@ -1,8 +1,9 @@
-"""modelgen.nlp_blocks: the derivatives a refinement block needs (patterns by hand), and the
-satellite-angle and separation blocks compiled into planar models: the same doubles as the SX
-functions the planner would otherwise evaluate, residuals that mean what they say (the model's
-own sat_angle_increment; the moving points' and corners' signed distances to a line), and
-derivatives that agree with finite differences."""
+"""modelgen.nlp_blocks: the derivatives a refinement block needs (patterns by hand), the
+satellite-angle and separation blocks compiled into planar models and the attitude block compiled
+into spatial ones: the same doubles as the SX functions the planner would otherwise evaluate,
+residuals that mean what they say (the model's own sat_angle_increment; the moving points' and
+corners' signed distances to a line; one RK4 step of the attitude kinematics, close to the
+model's own attitude_increment), and derivatives that agree with finite differences."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,8 +20,9 @@ from modelgen.nlp_blocks import (
     separation_kind_names,
     separation_kinds,
     separation_residual,
+    spatial_attitude_residual,
 )
-from modelgen.settings import REFINE_KINDS
+from modelgen.settings import REFINE_KINDS, SPATIAL_REFINE_KINDS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -217,3 +219,60 @@ def test_the_compiled_separation_derivatives_agree_with_finite_differences(plana
         np.testing.assert_allclose(dense_jacobian(z0)[:, i], fd, rtol=0, atol=1e-8)
         fd2 = lam @ (dense_jacobian(z0 + e) - dense_jacobian(z0 - e)) / (2 * h)
         np.testing.assert_allclose(hess[:, i], fd2, rtol=0, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    from planner.model import load_model
+    return load_model(REPO / "params" / "robots" / "panda_servicer_7dof.toml")
+
+
+def random_spatial_z(model, count, seed):
+    """Segments (q_k, ε_k, q_k+1, ε_k+1): joints within half their limits, short steps, unit
+    attitudes, the next one near the first."""
+    rng = np.random.default_rng(seed)
+    lo, hi = (np.array([link.joint_limits[i] for link in model.robot.links]) for i in (0, 1))
+    q0 = rng.uniform(lo / 2, hi / 2, (count, model.n))
+    q1 = q0 + rng.uniform(-0.05, 0.05, (count, model.n))
+    e0 = rng.normal(size=(count, 4))
+    e0 /= np.linalg.norm(e0, axis=1, keepdims=True)
+    e1 = e0 + rng.normal(scale=1e-3, size=(count, 4))
+    return np.column_stack([q0, e0, q1, e1])
+
+
+def test_the_compiled_attitude_block_computes_the_doubles_of_the_symbolic_one(panda):
+    fn = spatial_attitude_residual(panda.casadi("sat_rate_map"), panda.n)
+    d = block_derivatives(fn, curvature=False)
+    residual, jacobian = (panda.fn[k] for k in SPATIAL_REFINE_KINDS)
+    z, none = random_spatial_z(panda, 40, 4), np.zeros(0)
+    for k in range(len(z)):
+        assert np.array_equal(residual(z[k]).ravel(), np.asarray(fn(z[k], none)).ravel())
+        assert np.array_equal(jacobian(z[k]).ravel(), np.asarray(d.jacobian(z[k], none)).ravel())
+    assert np.array_equal(jacobian.batch(z), np.array([jacobian(z[k]).ravel() for k in range(len(z))]))
+
+
+def test_the_attitude_residual_is_the_models_attitude_step_and_its_jacobian_finite_differences(panda):
+    n = panda.n
+    fn = spatial_attitude_residual(panda.casadi("sat_rate_map"), n)
+    z = random_spatial_z(panda, 10, 5)
+    # ε_k+1 set to ε_k ⊗ δ by the model's own 16-step attitude_increment: the one-step RK4 defect
+    # is that integration's difference, small over a short segment.
+    from planner.spatial.quaternion import quat_mul
+    delta = panda.fn["attitude_increment"].batch(np.ascontiguousarray(z[:, :n]),
+                                                 np.ascontiguousarray(z[:, n + 4:2 * n + 4]))
+    z[:, 2 * n + 4:] = quat_mul(z[:, n:n + 4], delta)
+    defect = panda.fn["refine_attitude"].batch(z)
+    assert np.abs(defect).max() < 1e-7 and np.abs(defect).max() > 0
+    d = block_derivatives(fn, curvature=False)
+    rows, cols = (np.asarray(v) for v in d.jacobian_pattern)
+    jac = panda.fn["refine_attitude_jacobian"].batch(z)
+    h = 1e-6
+    for k in range(len(z)):
+        full = np.zeros((4, len(z[k])))
+        for j in range(len(z[k])):
+            step = np.zeros(len(z[k]))
+            step[j] = h
+            full[:, j] = (panda.fn["refine_attitude"](z[k] + step).ravel()
+                          - panda.fn["refine_attitude"](z[k] - step).ravel()) / (2 * h)
+        np.testing.assert_allclose(jac[k], full[rows, cols], rtol=0, atol=1e-7)
+        assert np.count_nonzero(np.abs(full) > 1e-9) <= len(rows)     # the pattern holds every nonzero

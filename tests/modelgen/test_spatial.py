@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from modelgen.settings import SPATIAL_REFINE_KINDS
 from modelgen.spatial import (
     ATTITUDE_STEPS,
     FUNCTION_DOCS,
@@ -56,8 +57,11 @@ def test_functions_in_documented_order_and_settings(ur5):
     robot, funcs, by_kind = ur5
     assert [f.name() for f in funcs] == [f"{robot.c_name}_{k}" for k in FUNCTION_DOCS]
     assert set(NOT_SERIALIZED) <= set(FUNCTION_DOCS)
-    # The three the planner's C calls are MX graphs calling one SX copy of the dynamics.
-    assert {k for k, f in by_kind.items() if f.is_a("MXFunction")} == set(NOT_SERIALIZED)
+    # The three the planner's C calls are MX graphs calling one SX copy of the dynamics; the
+    # refinement's compiled block is left out too (the planner derives it from sat_rate_map).
+    mx = {k for k, f in by_kind.items() if f.is_a("MXFunction")}
+    assert mx == {"propagate", "extend_pvm", "attitude_increment"}
+    assert set(NOT_SERIALIZED) == mx | set(SPATIAL_REFINE_KINDS)
     assert SETTINGS == {"attitude_steps": ATTITUDE_STEPS, "snap_below": SNAP_BELOW}
     assert node_size(0) == 7 and node_size(robot.n) == 19          # ε (4), q (6), ω (3), dq (6)
     assert by_kind["propagate"].size1_in(0) == node_size(robot.n) == by_kind["propagate"].size2_out(0)

@@ -3,7 +3,8 @@ by hand by about a centimetre: the refined path ends at the goal (judged by the 
 attitude integration), keeps its start, stays within the trust region and the required clearance;
 the problem's size; resampling of a longer input; the input delivered with the reason when IPOPT
 stops early or the refinement gains nothing; the clearance kept where the input keeps less than the
-extra margin; and the linearised clearance rows at a sphere placed by hand."""
+extra margin; the linearised clearance rows at a sphere placed by hand; and the model's compiled
+attitude block, which refines to the doubles CasADi's virtual machine gives."""
 from __future__ import annotations
 
 import dataclasses
@@ -135,3 +136,16 @@ def test_clearance_constraints_linearise_the_pairs_within_the_screen(ctx):
     assert linear == pytest.approx(near.clearances(moved)["sphere"].min() - near.scenario.margin, abs=1e-8)
     none, empty = clearance_constraints(near, x, 7, -1.0, 0.0)
     assert none.shape == (0,) and empty.shape == (0, 12)
+
+
+def test_the_compiled_attitude_block_refines_to_the_doubles_of_the_virtual_machine(refined, monkeypatch):
+    import planner.spatial.refine as spatial_refine
+    at, q, out, delivered, report = refined
+    key = ("refine spatial attitude",)
+    assert at.model.derived[key][2] is not None                  # the model's compiled residual and Jacobian
+    monkeypatch.setattr(spatial_refine, "compiled_block", lambda model, kinds: None)
+    monkeypatch.delitem(at.model.derived, key)
+    vm, vm_delivered, vm_report = refine_spatial(at, q)
+    assert at.model.derived[key][2] is None
+    assert vm.tobytes() == out.tobytes() and vm_delivered == delivered
+    assert vm_report["iterations"] == report["iterations"] and vm_report["after"] == report["after"]
