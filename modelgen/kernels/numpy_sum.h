@@ -1,7 +1,7 @@
 /* NumPy's pairwise summation (numpy/_core/src/umath/loops_utils.h.src), of n numbers a[k * stride]:
    a kernel that mirrors a NumPy statement sums (a norm, a window's length) in NumPy's order, so
-   that its doubles are the statement's to the last bit.  Included by postprocess.c and
-   path3d.c. */
+   that its doubles are the statement's to the last bit.  Included by postprocess.c,
+   path3d.c and nearest3d.c. */
 #ifndef SR_NUMPY_SUM_H
 #define SR_NUMPY_SUM_H
 

@@ -64,8 +64,8 @@ def _serve(conn, command_end, command: int, module: str) -> None:
     if figures is not None:
         try:
             frames = _prepared_frames(figures, conn)
-        except BaseException as exc:                  # noqa: BLE001 - answered when the figures arrive
-            figures, failure = None, _failure(exc)
+        except Exception:                             # noqa: BLE001 - a head start only: drawn from scratch
+            frames = {}
     try:
         job = conn.recv()
     except EOFError:                                  # the command ended
@@ -85,10 +85,14 @@ def _serve(conn, command_end, command: int, module: str) -> None:
 def _prepared_frames(figures, conn) -> dict:
     """The figures that can be started before their data (``figures.FRAMES``), their ticks made
     until the job arrives (or the command ends): the wait for a plan's figures does part of their
-    drawing."""
-    frames = {name: make() for name, make in figures.FRAMES.items()}
-    for frame in frames.values():
-        for _ in figures.prepare_ticks(frame):
+    drawing.  A frame is never started once the job is there; a failure here only costs that head
+    start (the figures are then drawn from scratch)."""
+    frames = {}
+    for name, make in figures.FRAMES.items():
+        if conn.poll():
+            return frames
+        frames[name] = make()
+        for _ in figures.prepare_ticks(frames[name]):
             if conn.poll():
                 return frames
     return frames

@@ -157,7 +157,7 @@ def prepare_ticks(frame):
     """Make the frame's major ticks ahead of its data, one tick for each step of this generator
     (the first tick of every axis, then the second, ...): the plot worker makes them while it waits
     for a plan and stops at any step.  matplotlib makes a tick object the first time an axis draws
-    that many (about 1 ms each, a third of the time histories' drawing); ticks made in advance are
+    that many (about 1 ms each, a fifth of the time histories' drawing); ticks made in advance are
     the same objects, and those the locator does not ask for are not drawn."""
     axes = [axis for ax in frame[1].flat for axis in (ax.xaxis, ax.yaxis)]
     for count in range(1, _PREPARED_TICKS + 1):

@@ -33,37 +33,26 @@ class SpatialNearest:
         self._x = np.empty(self.dim)
         self._x_addr = _addr(self._x)
         self._scratch(64)
-        self._bases: dict[int, tuple[np.ndarray, int]] = {}     # id -> (a tree's node array, its address)
 
     def _scratch(self, size: int) -> None:
         self._cand, self._c, self._rest, self._bound = (np.empty(size, dtype=np.int64), np.empty(size),
                                                         np.empty(size), np.empty(size))
         self._addrs = [_addr(a) for a in (self._cand, self._c, self._rest, self._bound)]
 
-    def _base(self, nodes: np.ndarray) -> int:
-        """The address of a tree's node array (kept: a tree reallocates only when it doubles)."""
-        kept = self._bases.get(id(nodes))
-        if kept is None or kept[0] is not nodes:
-            if nodes.dtype != np.float64 or not nodes.flags.c_contiguous or nodes.ndim != 2 \
-                    or nodes.shape[1] != self.dim:
-                raise ValueError(f"SpatialNearest: a C-contiguous float array of rows of {self.dim} expected, got "
-                                 f"{nodes.dtype} {nodes.shape}")
-            if len(self._bases) >= 8:
-                self._bases.clear()
-            kept = self._bases[id(nodes)] = (nodes, _addr(nodes))
-        return kept[1]
-
     def nearest(self, nodes: np.ndarray, count: int, x: np.ndarray) -> tuple[int, float]:
         """The first of the rows ``nodes[:count]`` (count >= 1) at the least Eq. 21 distance from
         ``x``, and that distance: ``int(d.argmin())`` and ``d.min()`` of
-        ``space.distance(nodes[:count], x)``, to the last bit."""
+        ``space.distance(nodes[:count], x)``, to the last bit.  ``nodes`` is a tree's whole node
+        array (C-contiguous float rows), checked at every call: the kernel reads ``count`` rows."""
+        if nodes.dtype != np.float64 or not nodes.flags.c_contiguous or nodes.ndim != 2 or nodes.shape[1] != self.dim:
+            raise ValueError(f"SpatialNearest: a C-contiguous float array of rows of {self.dim} expected, got "
+                             f"{nodes.dtype} {nodes.shape}")
         if not 1 <= count <= len(nodes):
             raise ValueError(f"SpatialNearest.nearest: count {count} of {len(nodes)} rows")
-        base = self._base(nodes)
         self._x[:] = x
         if len(self._cand) < count:
             self._scratch(2 * count)
-        k = self._fn(base, count, self._x_addr, *self._addrs)
+        k = self._fn(_addr(nodes), count, self._x_addr, *self._addrs)
         theta = 2.0 * np.arccos(self._c[:k])            # SpatialSpace.distance's operations, in its order
         d = np.sqrt(theta ** 2 + self._rest[:k])
         j = int(d.argmin())

@@ -321,10 +321,30 @@ class _Pipe:
 def test_the_worker_makes_the_frames_ticks_until_the_job_arrives():
     steps = len(list(figures.prepare_ticks(figures.time_histories_frame())))
     assert steps == 12 * figures._PREPARED_TICKS            # 6 axes, x and y
-    for polls, made in ((None, steps), (0, 1), (5, 6)):
+    for polls, made in ((None, steps), (1, 1), (6, 6)):
         pipe = _Pipe(polls)
         frames = background._prepared_frames(figures, pipe)
-        assert list(frames) == ["time_histories.png"] and pipe.asked == made
+        assert list(frames) == ["time_histories.png"] and pipe.asked == made + 1     # one poll before the frame
         axes = frames["time_histories.png"][1].flat
         ticks = sum(len(axis.majorTicks) for ax in axes for axis in (ax.xaxis, ax.yaxis))
         assert ticks == max(made, 12)      # every axis has its first tick from the start
+    assert background._prepared_frames(figures, _Pipe(0)) == {}        # the job is there: no frame started
+
+
+def test_a_failed_head_start_leaves_the_figures_to_be_drawn_from_scratch(data, tmp_path, monkeypatch):
+    def broken(frame):
+        raise RuntimeError("no ticks today")
+        yield
+    monkeypatch.setattr(figures, "prepare_ticks", broken)     # the forked worker inherits it
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    names = figure_names(animate=False)
+    for name in names:
+        figures.write_figure(data, here, name)
+    with start() as worker:
+        time.sleep(0.5)                                        # the worker meets the failure before the job
+        worker.submit(data, there, names)
+        assert [p.name for p in worker.wait()] == names
+    for name in names:
+        assert (there / name).read_bytes() == (here / name).read_bytes(), name

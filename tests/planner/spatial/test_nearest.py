@@ -91,8 +91,8 @@ def test_only_the_first_count_rows_are_searched_and_candidates_are_few(space, ne
     x = nodes[250] + 1e-7                             # nearest to a row past the count
     assert same(nearest.nearest(nodes, 200, x), brute(space, nodes, 200, x))
     assert nearest.nearest(nodes, 200, x)[0] < 200
-    counts = [nearest._fn(nearest._base(nodes), 300, nearest._x_addr, *nearest._addrs)
-              for nearest._x[:] in space.sample(rng, 20)]
+    base = nodes.__array_interface__["data"][0]
+    counts = [nearest._fn(base, 300, nearest._x_addr, *nearest._addrs) for nearest._x[:] in space.sample(rng, 20)]
     assert 1 <= max(counts) <= 10
 
 
@@ -105,6 +105,14 @@ def test_a_nan_gives_the_brute_forces_first_nan(space, nearest):
     clean = space.sample(rng, 40)
     x[5] = np.nan
     assert same(nearest.nearest(clean, 40, x), brute(space, clean, 40, x))
+
+
+def test_an_array_reshaped_in_place_after_a_query_is_checked_again(space, nearest):
+    nodes = space.sample(np.random.default_rng(12), 7)
+    nearest.nearest(nodes, 7, nodes[0])
+    nodes.shape = (21, 7)                    # the same buffer: 147 numbers, no longer rows of 21
+    with pytest.raises(ValueError, match="rows of 21"):
+        nearest.nearest(nodes, 21, nodes[0])
 
 
 def test_bad_arguments_are_refused(ctx, space, nearest):
