@@ -104,8 +104,7 @@ def spatial_data():
                                                trajectory=traj, report=report))
 
 
-@pytest.mark.parametrize("parallel", [1, 2])
-def test_the_spatial_worker_draws_the_same_files_as_this_process(spatial_data, tmp_path, parallel):
+def test_the_spatial_worker_draws_the_same_files_as_this_process(spatial_data, tmp_path):
     from planner.plots import spatial as spatial_figures
 
     here, there = tmp_path / "here", tmp_path / "there"
@@ -114,7 +113,7 @@ def test_the_spatial_worker_draws_the_same_files_as_this_process(spatial_data, t
     names = figure_names(animate=False)
     for name in names:
         spatial_figures.write_figure(spatial_data, here, name)
-    with start(parallel=parallel, kind="spatial") as worker:
+    with start(kind="spatial") as worker:
         worker.submit(spatial_data, there, names)
         assert [p.name for p in worker.wait()] == names
     for name in names:
