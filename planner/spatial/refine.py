@@ -7,7 +7,9 @@ by its bounds), tied by the attitude kinematics along each straight joint segmen
     ε_{k+1} = ε_k ⊗ δ(q_k, q_{k+1}),   δ = one RK4 step of δ̇ = ½ δ ⊗ (0, J_ω(q(s)) Δq)
 
 (J_ω the model's serialised ``sat_rate_map``; the segments are short, the pipeline's own
-16-step integration agrees to far below the tolerances, and the result is judged with it).
+16-step integration agrees to far below the tolerances, and the result is judged with it; the
+defect and its Jacobian are evaluated by the model's compiled ``refine_attitude`` functions, the
+same doubles).
 Terminal constraints: the tip position and the vector part of q_goal⁻¹ ⊗ q_tip are zero (6
 equalities), and |⟨ε_K, ε_0⟩| ≥ cos(max tilt / 2).  The objective is the planar refinement's
 (:func:`planner.refine.problem.objective_hessian`): closeness to the planned path and smoothness of
