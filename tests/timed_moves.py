@@ -5,10 +5,13 @@ model at a scenario's start or a plan-like trajectory without planning.
 CoM at the start; :func:`planar_move` and :func:`spatial_move` time a straight joint move from the
 start through evenly spaced points (a clamped spline, as a plan's delivered path is timed).
 :func:`initial_full_state` is the planar full-equations state at a trajectory's first sample, at rest.
+:func:`spatial_stand_in` stands in for a spatial plan's result (what the figures read).
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -19,7 +22,7 @@ from planner.scenario_spatial import load_spatial_scenario
 from planner.spatial.timing import time_parametrise_spatial
 
 __all__ = ["SCENARIOS", "SCENARIO_A", "SPATIAL_HANDLE", "SPATIAL_HINGE", "planar_start", "planar_move",
-           "initial_full_state", "spatial_start", "spatial_move"]
+           "initial_full_state", "spatial_start", "spatial_move", "spatial_stand_in"]
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "params" / "scenarios"
 SCENARIO_A = SCENARIOS / "scenario_a.toml"
@@ -63,3 +66,16 @@ def spatial_move(path, move, count, duration, rate):
     scenario, model, e0, q0, com = spatial_start(path)
     points = np.linspace(q0, q0 + np.asarray(move), count)
     return scenario, model, com, time_parametrise_spatial(model, com, e0, points, duration, rate)
+
+
+def spatial_stand_in(path=SPATIAL_HANDLE):
+    """A stand-in for a spatial plan's result: the scenario's robot on a straight timed joint move
+    of 0.3 rad per joint (4 points, 2 s at 5 Hz: 11 samples), a proper status and small final errors."""
+    from planner.report import PlanStatus
+    from planner.spatial.context import SpatialTipErrors
+
+    scenario, model, com, traj = spatial_move(path, 0.3, 4, 2.0, 5.0)
+    report = SimpleNamespace(scenario=scenario.name, planner="birrt-pvm", seed=2, status=PlanStatus.PROPER,
+                             final=SpatialTipErrors(0.001, math.radians(0.5), math.radians(1.25)))
+    return SimpleNamespace(scenario=scenario, model=model, context=SimpleNamespace(com=com), trajectory=traj,
+                           report=report)

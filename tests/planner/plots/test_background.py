@@ -69,56 +69,38 @@ def ignores_sigint(pid: int) -> bool:
     return bool(mask & (1 << (signal.SIGINT - 1)))
 
 
-@pytest.mark.parametrize("parallel", [1, 2, 3])
-def test_the_worker_draws_the_same_files_as_this_process(data, tmp_path, parallel):
+def assert_the_worker_draws_what_this_process_draws(module, data, tmp_path, before=None, **options):
+    """Every PNG figure drawn here by ``module`` and by a worker started with ``options`` (after
+    ``before()`` if given): the same files, byte for byte, and nothing else in the worker's folder."""
     here, there = tmp_path / "here", tmp_path / "there"
     here.mkdir()
     there.mkdir()
     names = figure_names(animate=False)
     for name in names:
-        figures.write_figure(data, here, name)
-    with start(parallel=parallel) as worker:
+        module.write_figure(data, here, name)
+    with start(**options) as worker:
+        if before is not None:
+            before()
         worker.submit(data, there, names)
-        written = worker.wait()
-    assert [p.name for p in written] == names
-    for name in names:
-        assert (there / name).read_bytes() == (here / name).read_bytes(), name
-    assert sorted(p.name for p in there.iterdir()) == sorted(names)
-
-
-@pytest.fixture(scope="module")
-def spatial_data():
-    """A spatial plan's figure inputs: spatial-handle's Panda on a straight timed move."""
-    import math
-
-    from timed_moves import SPATIAL_HANDLE, spatial_move
-
-    from planner.plots.spatial_data import spatial_figure_data
-    from planner.report import PlanStatus
-    from planner.spatial.context import SpatialTipErrors
-
-    scenario, model, com, traj = spatial_move(SPATIAL_HANDLE, 0.3, 4, 2.0, 5.0)
-    report = SimpleNamespace(scenario=scenario.name, planner="birrt-pvm", seed=2, status=PlanStatus.PROPER,
-                             final=SpatialTipErrors(0.001, math.radians(0.5), math.radians(1.25)))
-    return spatial_figure_data(SimpleNamespace(scenario=scenario, model=model, context=SimpleNamespace(com=com),
-                                               trajectory=traj, report=report))
-
-
-def test_the_spatial_worker_draws_the_same_files_as_this_process(spatial_data, tmp_path):
-    from planner.plots import spatial as spatial_figures
-
-    here, there = tmp_path / "here", tmp_path / "there"
-    here.mkdir()
-    there.mkdir()
-    names = figure_names(animate=False)
-    for name in names:
-        spatial_figures.write_figure(spatial_data, here, name)
-    with start(kind="spatial") as worker:
-        worker.submit(spatial_data, there, names)
         assert [p.name for p in worker.wait()] == names
     for name in names:
         assert (there / name).read_bytes() == (here / name).read_bytes(), name
     assert sorted(p.name for p in there.iterdir()) == sorted(names)
+
+
+@pytest.mark.parametrize("parallel", [1, 2, 3])
+def test_the_worker_draws_the_same_files_as_this_process(data, tmp_path, parallel):
+    assert_the_worker_draws_what_this_process_draws(figures, data, tmp_path, parallel=parallel)
+
+
+def test_the_spatial_worker_draws_the_same_files_as_this_process(tmp_path):
+    from timed_moves import spatial_stand_in
+
+    from planner.plots import spatial as spatial_figures
+    from planner.plots.spatial_data import spatial_figure_data
+
+    data = spatial_figure_data(spatial_stand_in())
+    assert_the_worker_draws_what_this_process_draws(spatial_figures, data, tmp_path, kind="spatial")
 
 
 def test_each_kinds_figure_module_has_what_the_worker_calls():
@@ -335,15 +317,5 @@ def test_a_failed_head_start_leaves_the_figures_to_be_drawn_from_scratch(data, t
         raise RuntimeError("no ticks today")
         yield
     monkeypatch.setattr(figures, "prepare_ticks", broken)     # the forked worker inherits it
-    here, there = tmp_path / "here", tmp_path / "there"
-    here.mkdir()
-    there.mkdir()
-    names = figure_names(animate=False)
-    for name in names:
-        figures.write_figure(data, here, name)
-    with start() as worker:
-        time.sleep(0.5)                                        # the worker meets the failure before the job
-        worker.submit(data, there, names)
-        assert [p.name for p in worker.wait()] == names
-    for name in names:
-        assert (there / name).read_bytes() == (here / name).read_bytes(), name
+    # The worker meets the failure before the job arrives.
+    assert_the_worker_draws_what_this_process_draws(figures, data, tmp_path, before=lambda: time.sleep(0.5))

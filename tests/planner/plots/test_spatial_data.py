@@ -2,28 +2,21 @@
 points evaluated once, that pickle (they travel to the plot worker) and need no matplotlib."""
 from __future__ import annotations
 
-import math
 import pickle
 import subprocess
 import sys
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from timed_moves import SPATIAL_HANDLE, spatial_move
+from timed_moves import spatial_stand_in
 
 from planner.plots.spatial_data import SPATIAL_TRAJECTORY_FIELDS, SpatialFigureData, spatial_figure_data
 from planner.report import PlanStatus
-from planner.spatial.context import SpatialTipErrors
 
 
 @pytest.fixture(scope="module")
 def result():
-    scenario, model, com, traj = spatial_move(SPATIAL_HANDLE, 0.3, 4, 2.0, 5.0)
-    report = SimpleNamespace(scenario=scenario.name, planner="birrt-pvm", seed=2, status=PlanStatus.PROPER,
-                             final=SpatialTipErrors(0.001, math.radians(0.5), math.radians(1.25)))
-    return SimpleNamespace(scenario=scenario, model=model, context=SimpleNamespace(com=com), trajectory=traj,
-                           report=report)
+    return spatial_stand_in()
 
 
 def test_points_are_the_models_joint_points_and_the_tip_is_the_trajectorys(result):
