@@ -1,5 +1,5 @@
 """Exact derivatives of one small constraint function, as the refinement NLP assembles them
-(``planner/refine/nlp.py``), and its satellite-angle block.
+(``planner/refine/nlp.py``), and the blocks compiled into the models.
 
 A constraint family of the NLP is one SX function ``(z, p) -> r`` of the few entries z of the
 decision vector it touches; its Jacobian and the upper triangle of the Hessian of ``l · r`` are
@@ -10,6 +10,11 @@ the satellite-angle equality Θ_{k+1} − Θ_k − ∫ J_s(q) dq of one segment
 Gauss-Legendre integral costs about 6 ms per evaluation in CasADi's virtual machine over 200
 segments, most of a refinement's function evaluations.  Both sides derive the same graph from
 the same generated ``sat_angle_increment``, so the compiled code computes the same doubles.
+
+Every spatial model gets the attitude block of the spatial refinement compiled the same way
+(:func:`generated_spatial_refine_functions`): the defect of one RK4 step of the attitude kinematics
+along a joint segment (:func:`spatial_attitude_residual`) and its Jacobian, from the generated
+``sat_rate_map`` on both sides; the refinement leaves its curvature out, so it has no Hessian.
 
 The separation blocks, one per kind of collision pair (a link or the satellite box against an
 obstacle, a link against the satellite box, a link against a non-adjacent link), are compiled

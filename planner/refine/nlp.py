@@ -82,6 +82,8 @@ def build_solver(blocks, nx, hess_obj, x_ref, opts):
         if b.compiled is not None:
             # Compiled functions of z and l take the parameters too where fn has any; a block
             # without curvature has no compiled Hessian.
+            if hr and len(b.compiled) < 3:
+                raise ValueError(f"block {fn.name()}: its curvature is in the Hessian, but it has no compiled Hessian")
             residual, jacobian = (f.map(N) for f in b.compiled[:2])
             zp = (Z, Pm) if residual.n_in() == 2 else (Z,)
             g_vals, jac_vals = residual(*zp), jacobian(*zp)

@@ -137,8 +137,9 @@ def objective_hessian(q_plan, n, smoothness, stride, nx):
 
 
 def compiled_block(model, kinds=REFINE_KINDS):
-    """The model's compiled residual and derivatives of one block (the generated ``kinds``: the
-    satellite-angle block's, or a separation block's) as CasADi external functions of its
+    """The model's compiled residual and derivatives of one block (the generated ``kinds``: a
+    planar model's satellite-angle block or a separation block, a spatial model's attitude
+    block) as CasADi external functions of its
     library, or None: a model without them, or a library on disk whose functions no longer have
     the loaded model's sizes, or its values at a probe point (rebuilt since it was loaded; CasADi
     opens the file anew)."""

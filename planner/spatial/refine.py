@@ -8,8 +8,9 @@ by its bounds), tied by the attitude kinematics along each straight joint segmen
 
 (J_ω the model's serialised ``sat_rate_map``; the segments are short, the pipeline's own
 16-step integration agrees to far below the tolerances, and the result is judged with it; the
-defect and its Jacobian are evaluated by the model's compiled ``refine_attitude`` functions, the
-same doubles).
+Jacobian IPOPT asks for, and the defects that come with it, are the model's compiled
+``refine_attitude`` functions, the same doubles; IPOPT's own evaluations of the constraints stay
+symbolic, since CasADi derives the multipliers from them).
 Terminal constraints: the tip position and the vector part of q_goal⁻¹ ⊗ q_tip are zero (6
 equalities), and |⟨ε_K, ε_0⟩| ≥ cos(max tilt / 2).  The objective is the planar refinement's
 (:func:`planner.refine.problem.objective_hessian`): closeness to the planned path and smoothness of

@@ -73,7 +73,7 @@ def assert_the_worker_draws_what_this_process_draws(module, data, tmp_path, befo
     """Every PNG figure drawn here by ``module`` and by a worker started with ``options`` (after
     ``before()`` if given): the same files, byte for byte, and nothing else in the worker's folder."""
     here, there = tmp_path / "here", tmp_path / "there"
-    here.mkdir()
+    here.mkdir(parents=True)
     there.mkdir()
     names = figure_names(animate=False)
     for name in names:
@@ -313,9 +313,13 @@ def test_the_worker_makes_the_frames_ticks_until_the_job_arrives():
 
 
 def test_a_failed_head_start_leaves_the_figures_to_be_drawn_from_scratch(data, tmp_path, monkeypatch):
+    met = tmp_path / "failed"
+
     def broken(frame):
+        met.touch()                                            # in the worker: the failure was met
         raise RuntimeError("no ticks today")
         yield
     monkeypatch.setattr(figures, "prepare_ticks", broken)     # the forked worker inherits it
-    # The worker meets the failure before the job arrives.
-    assert_the_worker_draws_what_this_process_draws(figures, data, tmp_path, before=lambda: time.sleep(0.5))
+    # The job is sent once the worker has met the failure.
+    assert_the_worker_draws_what_this_process_draws(figures, data, tmp_path / "drawn",
+                                                    before=lambda: until(met.exists))

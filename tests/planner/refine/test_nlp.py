@@ -96,3 +96,18 @@ def test_a_block_over_reversed_index_pairs_fills_the_upper_triangle(compiled):
     expected = lam_f * h
     expected[0, 3], expected[1, 2] = lam_g
     np.testing.assert_allclose(hess, expected, rtol=1e-14)
+
+
+def test_a_compiled_pair_serves_a_block_without_curvature_and_is_refused_for_one_with_it():
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 1)
+    prod = ca.Function("prod", [z, p], [z[0] * z[1]])
+    zc = ca.SX.sym("zc", 2)
+    pair = (ca.Function("r", [zc], [zc[0] * zc[1]]), ca.Function("j", [zc], [ca.vertcat(zc[1], zc[0])]))
+    idx, par = np.array([[3, 0], [2, 1]]), np.zeros((2, 1))
+    h = ca.sparsify(ca.DM(np.diag([1.0, 2.0, 3.0, 4.0])))
+    solver, _ = build_solver([Block(prod, idx, par, curvature=False, compiled=pair)], 4, h, np.zeros(4), OPTS)
+    x = np.array([0.3, -1.2, 0.7, 2.0])
+    _, jac = solver.get_function("nlp_jac_g")(x, [])
+    np.testing.assert_allclose(np.array(ca.densify(jac)), [[x[3], 0, 0, x[0]], [0, x[2], x[1], 0]], rtol=1e-14)
+    with pytest.raises(ValueError, match="block prod: its curvature is in the Hessian, but it has no compiled Hessian"):
+        build_solver([Block(prod, idx, par, compiled=pair)], 4, h, np.zeros(4), OPTS)

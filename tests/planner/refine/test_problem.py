@@ -186,38 +186,14 @@ def test_a_long_path_is_optimised_at_max_points(setup):
     np.testing.assert_array_equal(p.q_plan[[0, -1]], q[[0, -1]])
 
 
-def test_thecompiled_block_is_the_models_library_or_nothing(setup):
-    """The satellite-angle block's compiled functions, opened by CasADi from the model's library,
-    compute what the loaded model's functions compute; a library that does not (rebuilt meanwhile
-    for another robot file, here stood in for by a changed function table) or cannot be opened
-    gives none, and the block falls back to CasADi's own evaluation."""
+def test_the_compiled_block_is_the_models_library_or_nothing(setup):
+    from compiled_blocks import assert_the_compiled_block_is_the_models_library_or_nothing
+
     from modelgen.settings import REFINE_KINDS
-    from planner.refine.problem import compiled_block
-
-    model = setup[0].model
-    fns = compiled_block(model)
-    assert fns is not None and len(fns) == len(REFINE_KINDS)
-    rng = np.random.default_rng(1)
-    for kind, f in zip(REFINE_KINDS, fns):
-        args = [rng.normal(size=f.size1_in(i)) for i in range(f.n_in())]
-        assert np.array_equal(np.asarray(f(*args)).ravel(), np.asarray(model.fn[kind](*args)).ravel())
-    hessian = REFINE_KINDS[2]
-
-    class Doubled:                      # the loaded function's sizes, other values
-        inputs, outputs = model.fn[hessian].inputs, model.fn[hessian].outputs
-
-        def __call__(self, *args):
-            return 2.0 * np.asarray(model.fn[hessian](*args))
-
-    class Wider(Doubled):               # one more number in z: another robot of the same name
-        inputs = [(name, size + 1) for name, size in model.fn[hessian].inputs]
-
-    for stand_in in (Doubled(), Wider()):
-        assert compiled_block(dataclasses.replace(model, fn={**model.fn, hessian: stand_in})) is None
-    assert compiled_block(dataclasses.replace(model, library=Path("/nonexistent/lib.so"))) is None
+    assert_the_compiled_block_is_the_models_library_or_nothing(setup[0].model, REFINE_KINDS)
 
 
-def test_the_refinement_uses_thecompiled_block(setup):
+def test_the_refinement_uses_the_compiled_block(setup):
     ctx, q = setup
     problem = RefinementProblem(ctx.model, _goal(ctx, q), ctx.reference, q, ctx.sat0, ctx.com,
                                 RefineOptions.from_settings(ctx.settings))

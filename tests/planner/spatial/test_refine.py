@@ -149,3 +149,10 @@ def test_the_compiled_attitude_block_refines_to_the_doubles_of_the_virtual_machi
     assert at.model.derived[key][2] is None
     assert vm.tobytes() == out.tobytes() and vm_delivered == delivered
     assert vm_report["iterations"] == report["iterations"] and vm_report["after"] == report["after"]
+
+
+def test_the_compiled_attitude_block_is_the_models_library_or_nothing(ctx):
+    from compiled_blocks import assert_the_compiled_block_is_the_models_library_or_nothing
+
+    from modelgen.settings import SPATIAL_REFINE_KINDS
+    assert_the_compiled_block_is_the_models_library_or_nothing(ctx.model, SPATIAL_REFINE_KINDS)
