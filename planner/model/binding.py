@@ -22,7 +22,13 @@ from modelgen.build import ensure_built, model_dir, model_lock, serialized_path
 from modelgen.spatial_spec import SpatialRobot
 from modelgen.spec import Robot, load_robot
 
-__all__ = ["CompiledFunction", "Model", "load_model"]
+__all__ = ["CompiledFunction", "Model", "load_model", "array_address"]
+
+
+def array_address(a: np.ndarray) -> int:
+    """The address of an array's first element, for a C kernel's pointer argument (the caller
+    keeps the array alive and checks its layout)."""
+    return a.__array_interface__["data"][0]
 
 _c_int = ctypes.c_longlong
 _F64 = np.dtype(np.float64)
@@ -131,10 +137,10 @@ class CompiledFunction:
         count = 1 if count is None else count
         n_in, n_out = max(1, len(arrays)), max(1, len(self.outputs))
         # Pointer arrays per call (not per object): concurrent batches cannot mix arguments.
-        ptrs = (ctypes.c_void_p * n_in)(*[a.__array_interface__["data"][0] for a in arrays])
+        ptrs = (ctypes.c_void_p * n_in)(*[array_address(a) for a in arrays])
         stride = (_c_int * n_in)(*strides)
         outs = [np.empty((count, c, r)) for _, r, c in self.outputs]
-        res = (ctypes.c_void_p * n_out)(*[o.__array_interface__["data"][0] for o in outs])
+        res = (ctypes.c_void_p * n_out)(*[array_address(o) for o in outs])
         if self._fn(count, ptrs, stride, res):
             raise RuntimeError(f"{self.name} failed")
         shaped = []

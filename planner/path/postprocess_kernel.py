@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import Model
+from ..model import array_address as addr
 from ..validity import EdgeValidator
 
 __all__ = ["ShortcutLimits", "has_postprocess_kernel", "shortcut_compiled", "corner_sweeps_compiled"]
@@ -37,10 +38,6 @@ class ShortcutLimits:
     sat_range: tuple[float, float]
 
 
-def _addr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
-
-
 def _function(model: Model, kind: str):
     try:
         return model.lib[f"{model.robot.c_name}_{kind}"] if model.lib is not None else None
@@ -67,7 +64,7 @@ def _checker_struct(validator: EdgeValidator) -> tuple[_Checker, list[np.ndarray
     checker = validator.checker
     limits = np.ascontiguousarray(checker.limits, dtype=float)
     obstacles = np.ascontiguousarray(checker.obstacles, dtype=float).reshape(-1, 6)
-    struct = _Checker(com=(_dbl * 2)(*validator.com), limits=_addr(limits), obstacles=_addr(obstacles),
+    struct = _Checker(com=(_dbl * 2)(*validator.com), limits=addr(limits), obstacles=addr(obstacles),
                       n_obst=len(obstacles), sat_half=(_dbl * 2)(*checker.sat_half),
                       resolution=validator.resolution)
     if validator.max_sub != 32:
@@ -101,8 +98,8 @@ def shortcut_compiled(model: Model, validator: EdgeValidator, points: np.ndarray
     stamps = np.empty(K + slots, dtype=np.int64)
     certificates = np.empty(2 * K * certificate_bytes, dtype=np.uint8)   # per point, then per segment
     counts = np.zeros(3, dtype=np.int64)
-    rc = fn(ctypes.byref(checker), ctypes.byref(params), K, _addr(q), _addr(sat), _addr(cand), _addr(sat_new),
-            _addr(cache), _addr(stamps), _addr(certificates), _addr(counts))
+    rc = fn(ctypes.byref(checker), ctypes.byref(params), K, addr(q), addr(sat), addr(cand), addr(sat_new),
+            addr(cache), addr(stamps), addr(certificates), addr(counts))
     if rc == 2:
         raise ValueError("shortcut_compiled: a step of the path is NaN")
     if rc:
@@ -127,8 +124,8 @@ def corner_sweeps_compiled(model: Model, validator: EdgeValidator, points: np.nd
     checker, keep = _checker_struct(validator)
     trial, inc, sat, ok = np.empty_like(q), np.empty(K), np.empty(K), np.empty(K, dtype=np.uint8)
     seen = np.empty(2 * K * n)                  # the joints of each segment's last increment
-    rc = fn(ctypes.byref(checker), float(sat0), K, _addr(q), int(sweeps), float(rate), _addr(trial), _addr(inc),
-            _addr(seen), _addr(sat), _addr(ok))
+    rc = fn(ctypes.byref(checker), float(sat0), K, addr(q), int(sweeps), float(rate), addr(trial), addr(inc),
+            addr(seen), addr(sat), addr(ok))
     if rc == 2:
         raise ValueError("corner_sweeps_compiled: a step of the path is NaN")
     if rc:

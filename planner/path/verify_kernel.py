@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import Model
+from ..model import array_address as addr
 from .spline import ClampedSpline
 
 __all__ = ["FullMotion", "integrate_full", "has_verify_kernel", "joint_motion_coefficients"]
@@ -38,10 +39,6 @@ class FullMotion:
     nfev: int = 0                       # right-hand-side evaluations
     steps: int = 0                      # accepted steps
     rejected: int = 0                   # rejected steps
-
-
-def _addr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
 
 
 def has_verify_kernel(model: Model) -> bool:
@@ -83,8 +80,8 @@ def integrate_full(model: Model, spline: ClampedSpline, y0: np.ndarray, t_eval: 
         raise ValueError(f"integrate_full: y0 of {nq + nv} numbers (Q, dQ) and increasing t_eval expected")
     out = np.empty((len(t_eval), nq + nv))
     info = np.zeros(3, dtype=np.int64)
-    rc = fn(len(breaks) - 1, _addr(breaks), _addr(coeffs), _addr(y0), len(t_eval), _addr(t_eval),
-            max(float(rtol), MIN_RTOL), atol, MAX_STEPS, int(knot_stops), _addr(out), _addr(info))
+    rc = fn(len(breaks) - 1, addr(breaks), addr(coeffs), addr(y0), len(t_eval), addr(t_eval),
+            max(float(rtol), MIN_RTOL), atol, MAX_STEPS, int(knot_stops), addr(out), addr(info))
     nfev, steps, rejected = (int(v) for v in info)
     if rc:
         return FullMotion(False, _message(rc), nfev=nfev, steps=steps, rejected=rejected)

@@ -9,7 +9,6 @@ says.
 """
 from __future__ import annotations
 
-import io
 import math
 import numbers
 from pathlib import Path
@@ -19,7 +18,17 @@ from matplotlib.artist import Artist
 from matplotlib.patches import Polygon
 
 from .plan_data import PlanFigureData, plan_figure_data
-from .scene import GOAL, apply_box, draw_environment, margins_in_inches, new_figure, rectangle, scene_box, scene_figure
+from .scene import (
+    GOAL,
+    apply_box,
+    draw_environment,
+    margins_in_inches,
+    new_figure,
+    png_bytes,
+    rectangle,
+    scene_box,
+    scene_figure,
+)
 
 __all__ = ["plot_scene", "plot_time_histories", "animate", "write_plots", "draw_scene", "draw_time_histories",
            "write_figure", "figure_png", "time_histories_frame", "prepare_ticks", "FIGURES", "FRAMES", "PNG_FIGURES",
@@ -338,9 +347,7 @@ PNG_FIGURES = {"time_histories.png": (draw_time_histories, _HISTORIES_DPI), "sce
 def figure_png(data: PlanFigureData, name: str) -> bytes:
     """The PNG file ``name`` (a key of :data:`PNG_FIGURES`) in memory, the bytes :func:`write_figure` writes."""
     draw, dpi = PNG_FIGURES[name]
-    buffer = io.BytesIO()
-    draw(data).savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
+    return png_bytes(draw(data), dpi)
 
 
 def write_plots(result, out_dir: Path | str, animate: bool = False) -> list[Path]:

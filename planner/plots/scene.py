@@ -3,6 +3,7 @@ the view that holds everything drawn, and figures on an Agg canvas (no pyplot: n
 no global figure registry, nothing to close).  ``result`` arguments need ``scenario`` only."""
 from __future__ import annotations
 
+import io
 import math
 
 import numpy as np
@@ -11,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 __all__ = ["rectangle", "draw_environment", "circle", "scene_box", "scene_figure", "apply_box", "new_figure",
-           "margins_in_inches", "SCENE_MARGINS", "OBSTACLE", "MARGIN", "GOAL"]
+           "margins_in_inches", "png_bytes", "SCENE_MARGINS", "OBSTACLE", "MARGIN", "GOAL"]
 
 OBSTACLE, MARGIN, GOAL = "#8c8c8c", "#4d4d4d", "#2ca02c"
 
@@ -102,6 +103,13 @@ def apply_box(ax, box) -> None:
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal", adjustable="box")
+
+
+def png_bytes(fig: Figure, dpi: float) -> bytes:
+    """The PNG file of ``fig`` at ``dpi`` in memory (what ``savefig`` would write)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    return buffer.getvalue()
 
 
 def new_figure(width: float, height: float, dpi: float = 100.0) -> Figure:

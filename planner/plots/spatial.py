@@ -9,7 +9,6 @@ Every function takes a :class:`planner.spatial.pipeline.SpatialPlanResult` or th
 """
 from __future__ import annotations
 
-import io
 import itertools
 import math
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 
 from ..spatial.quaternion import quat_angle
-from .scene import new_figure
+from .scene import new_figure, png_bytes
 from .spatial_data import spatial_figure_data
 
 __all__ = ["plot_spatial_scene", "plot_spatial_time_histories", "animate_spatial", "write_spatial_plots",
@@ -238,6 +237,4 @@ def write_figure(data, out_dir: Path | str, name: str, frame=None) -> Path:
 def figure_png(data, name: str) -> bytes:
     """The PNG file ``name`` (a key of :data:`PNG_FIGURES`) in memory, the bytes :func:`write_figure` writes."""
     draw, dpi = PNG_FIGURES[name]
-    buffer = io.BytesIO()
-    draw(data).savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
+    return png_bytes(draw(data), dpi)

@@ -80,7 +80,7 @@ from .nlp import Block, build_solver, sparsity_from_triplets
 from .separation import pair_separations, waypoint_geometry
 
 __all__ = ["RefineOptions", "RefinementProblem", "Solution", "DEFAULT_SMOOTHNESS_WEIGHT", "objective_hessian",
-           "compiled_block"]
+           "compiled_block", "block_forms", "BlockForms"]
 
 DEFAULT_SMOOTHNESS_WEIGHT = 1e-3
 """w of the objective: weight of the change's curvature (per unit path parameter) against its size."""
@@ -165,7 +165,7 @@ def _dynamics_block(model, n, seg_idx) -> Block:
     """(q_k, Θ_k, q_k+1, Θ_k+1) -> Θ_k+1 − Θ_k − sat_angle_increment(q_k, q_k+1) per segment, with
     the model's compiled residual and derivatives where it has them (every planar model built by
     this generator)."""
-    forms = model.derive(("refine satellite angle",), lambda: _block_forms(
+    forms = model.derive(("refine satellite angle",), lambda: block_forms(
         model, satellite_angle_residual(model.casadi("sat_angle_increment"), n), REFINE_KINDS))
     return Block(forms.fn, seg_idx, np.zeros((len(seg_idx), 0)), compiled=forms.compiled,
                  derivatives=forms.derivatives)
@@ -178,21 +178,22 @@ def _tip_function(model, n, com):
 
 
 @dataclass(frozen=True)
-class _BlockForms:
+class BlockForms:
     """One block's SX function, its derivatives and its compiled form (None: the model has none)."""
     fn: object
     derivatives: object
     compiled: tuple | None
 
 
-def _block_forms(model, fn, kinds) -> _BlockForms:
-    return _BlockForms(fn, block_derivatives(fn), compiled_block(model, kinds))
+def block_forms(model, fn, kinds, curvature: bool = True) -> BlockForms:
+    """``fn``, its derivatives (with its curvature or not) and the model's compiled ``kinds`` of it."""
+    return BlockForms(fn, block_derivatives(fn, curvature), compiled_block(model, kinds))
 
 
-def _separation_kind(model, kind: str) -> _BlockForms:
+def _separation_kind(model, kind: str) -> BlockForms:
     """The block of a pair kind, built once per loaded model (about 8 ms each) and kept with it:
     its parameters carry everything that differs between scenarios."""
-    return model.derive(("refine separation", kind), lambda: _block_forms(
+    return model.derive(("refine separation", kind), lambda: block_forms(
         model, separation_residual(model.casadi("joint_positions"), [link.length for link in model.robot.links],
                                    model.robot.satellite.size, kind), separation_kind_names(kind)))
 

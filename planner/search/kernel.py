@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import resources
 from ..model import Model
+from ..model import array_address as addr
 from ..validity import CompiledChecker
 from .tree import Tree
 from .variants import PAPER, ConnectVariant
@@ -20,10 +21,6 @@ __all__ = ["SearchKernel", "nearest_within", "solve_shooting"]
 
 _ll, _dbl = ctypes.c_longlong, ctypes.c_double
 _p = ctypes.c_void_p
-
-
-def _addr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
 
 
 def _structs(dim: int):
@@ -72,10 +69,10 @@ class _IndexArrays:
         self.points = np.empty((blocks.value * block_rows.value, dim))
         self.perm = np.empty(blocks.value * block_rows.value, dtype=np.int64)
         self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
-        self.fields = dict(nodes=_addr(nodes), scaled=_addr(self.scaled), order=_addr(self.order),
-                           points=_addr(self.points), perm=_addr(self.perm), block_capacity=blocks.value,
-                           kd=_addr(self.kd), kd_capacity=len(self.kd), first=_addr(self.first),
-                           rank=_addr(self.rank), rows_seen=_addr(self.rows_seen), row_slots=len(self.rows_seen),
+        self.fields = dict(nodes=addr(nodes), scaled=addr(self.scaled), order=addr(self.order),
+                           points=addr(self.points), perm=addr(self.perm), block_capacity=blocks.value,
+                           kd=addr(self.kd), kd_capacity=len(self.kd), first=addr(self.first),
+                           rank=addr(self.rank), rows_seen=addr(self.rows_seen), row_slots=len(self.rows_seen),
                            distinct=0)
 
 
@@ -101,12 +98,12 @@ class _KernelTree:
         slots = expansion_slots(combos, substeps, dim, cap) if combos else 0
         self._expansions = np.empty((slots, combos * substeps * dim))
         self._expansion_node = np.full(slots, -1, dtype=np.int64)
-        self.c = struct_type(count=tree.count, capacity=cap, parent=_addr(tree.parent),
-                             edges=_addr(tree.edges), torques=_addr(tree.torques), **self._index.fields,
+        self.c = struct_type(count=tree.count, capacity=cap, parent=addr(tree.parent),
+                             edges=addr(tree.edges), torques=addr(tree.torques), **self._index.fields,
                              indexed=0, rebuild_at=0, root=-1, kd_used=0, blocks_used=0,
                              last_near=-1, last_target=-1,
-                             gains=(_dbl * 6)(*gains), dt=dt, expansions=_addr(self._expansions),
-                             expansion_node=_addr(self._expansion_node), expansion_slots=slots,
+                             gains=(_dbl * 6)(*gains), dt=dt, expansions=addr(self._expansions),
+                             expansion_node=addr(self._expansion_node), expansion_slots=slots,
                              expansions_reused=0)
 
     def sync(self) -> None:
@@ -138,15 +135,15 @@ class SearchKernel:
         self._combos = np.ascontiguousarray(np.zeros((1, model.n)) if combos is None else combos, dtype=float)
         self._max_torque = np.array([link.max_torque for link in model.robot.links], dtype=float)
         self.params = CParams(scale=(_dbl * dim)(*scale), resolution=resolution, com=(_dbl * 2)(*np.asarray(com)),
-                              limits=_addr(self._limits), obstacles=_addr(self._obstacles),
+                              limits=addr(self._limits), obstacles=addr(self._obstacles),
                               n_obst=len(self._obstacles), sat_half=(_dbl * 2)(*checker.sat_half),
                               connect_every=connect_every, min_progress=min_progress,
                               extension=(2 if lanes else 0) if combos is None else 1,
-                              combos=_addr(self._combos), n_combos=len(self._combos),
+                              combos=addr(self._combos), n_combos=len(self._combos),
                               connect_steps=variant.connect_steps, sample_stride=dim + (variant.bias > 0),
                               shoot_steps=variant.shoot_steps, shoot_iterations=variant.shoot_iterations,
                               shoot_radius=variant.shoot_radius, shoot_accept=variant.shoot_accept,
-                              max_torque=_addr(self._max_torque))
+                              max_torque=addr(self._max_torque))
         sizes = _sizes_fn(model)
         self.trees = [_KernelTree(CTree, sizes, t, g, d * dt, 0 if combos is None else len(self._combos))
                       for t, g, d in zip(trees, gains, (+1, -1))]
@@ -160,8 +157,8 @@ class SearchKernel:
         s0 = np.ascontiguousarray(samples0, dtype=float)
         s1 = np.ascontiguousarray(samples1, dtype=float)
         rc = self._fn(ctypes.byref(self.params), ctypes.byref(self.trees[0].c), ctypes.byref(self.trees[1].c),
-                      ctypes.byref(self.state), first, count, _addr(s0) if s0.size else None,
-                      _addr(s1) if s1.size else None)
+                      ctypes.byref(self.state), first, count, addr(s0) if s0.size else None,
+                      addr(s1) if s1.size else None)
         self._finish(rc)
 
     def run_rrt(self, samples: np.ndarray, goal: np.ndarray) -> None:
@@ -169,7 +166,7 @@ class SearchKernel:
         s = np.ascontiguousarray(samples, dtype=float)
         g = np.ascontiguousarray(goal, dtype=float)
         rc = self._fn_rrt(ctypes.byref(self.params), ctypes.byref(self.trees[0].c), ctypes.byref(self.state),
-                          len(s), _addr(s) if s.size else None, _addr(g))
+                          len(s), addr(s) if s.size else None, addr(g))
         self._finish(rc)
 
     def _finish(self, rc: int) -> None:
@@ -235,7 +232,7 @@ def nearest_within(model: Model, nodes: np.ndarray, queries: np.ndarray, scale: 
     fn.argtypes = [_p, _p, _p, _ll, _dbl, _p, _p]
     fn.restype = None
     index, dist = np.empty(len(queries), dtype=np.int64), np.empty(len(queries))
-    fn(ctypes.byref(tree), _addr(scale), _addr(queries), len(queries), float(bound), _addr(index), _addr(dist))
+    fn(ctypes.byref(tree), addr(scale), addr(queries), len(queries), float(bound), addr(index), addr(dist))
     none = index < 0
     dist[none], index[none] = np.inf, len(nodes)
     return dist, index
@@ -264,7 +261,7 @@ def solve_shooting(model: Model, x0: np.ndarray, target: np.ndarray, *, scale: n
     args = [np.ascontiguousarray(a, dtype=float) for a in (x0, target, scale)]
     umax = np.array([link.max_torque for link in model.robot.links], dtype=float)
     torques, states, residual = np.zeros((steps, n)), np.zeros((steps * substeps, dim)), np.zeros(1)
-    rc = fn(*map(_addr, (*args, umax)), steps, iterations, dt, _addr(torques), _addr(states), _addr(residual))
+    rc = fn(*map(addr, (*args, umax)), steps, iterations, dt, addr(torques), addr(states), addr(residual))
     if rc:
         raise ValueError(f"shooting steps {steps} outside 1..8" if rc == 3 else "a generated function failed")
     return torques, states, float(residual[0])

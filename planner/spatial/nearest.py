@@ -9,15 +9,12 @@ import ctypes
 
 import numpy as np
 
+from ..model import array_address as addr
 from .space import SpatialSpace
 
 __all__ = ["SpatialNearest"]
 
 _ll, _p = ctypes.c_longlong, ctypes.c_void_p
-
-
-def _addr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
 
 
 class SpatialNearest:
@@ -31,13 +28,13 @@ class SpatialNearest:
         self._fn = model.lib[f"{model.robot.c_name}_nearest_candidates_spatial"]
         self._fn.argtypes, self._fn.restype = [_p, _ll, _p, _p, _p, _p, _p], _ll
         self._x = np.empty(self.dim)
-        self._x_addr = _addr(self._x)
+        self._x_addr = addr(self._x)
         self._scratch(64)
 
     def _scratch(self, size: int) -> None:
         self._cand, self._c, self._rest, self._bound = (np.empty(size, dtype=np.int64), np.empty(size),
                                                         np.empty(size), np.empty(size))
-        self._addrs = [_addr(a) for a in (self._cand, self._c, self._rest, self._bound)]
+        self._addrs = [addr(a) for a in (self._cand, self._c, self._rest, self._bound)]
 
     def nearest(self, nodes: np.ndarray, count: int, x: np.ndarray) -> tuple[int, float]:
         """The first of the rows ``nodes[:count]`` (count >= 1) at the least Eq. 21 distance from
@@ -52,8 +49,7 @@ class SpatialNearest:
         self._x[:] = x
         if len(self._cand) < count:
             self._scratch(2 * count)
-        k = self._fn(_addr(nodes), count, self._x_addr, *self._addrs)
-        theta = 2.0 * np.arccos(self._c[:k])            # SpatialSpace.distance's operations, in its order
-        d = np.sqrt(theta ** 2 + self._rest[:k])
+        k = self._fn(addr(nodes), count, self._x_addr, *self._addrs)
+        d = self.space.from_parts(self._c[:k], self._rest[:k])
         j = int(d.argmin())
         return int(self._cand[j]), float(d[j])

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import array_address as addr
 from ..validity.spatial_compiled import CompiledSpatialChecker
 
 __all__ = ["SpatialShortcutLimits", "SpatialPathKernel", "path_kernel"]
@@ -40,10 +41,6 @@ class SpatialShortcutLimits:
     tilt_limit: float
 
 
-def _addr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
-
-
 class SpatialPathKernel:
     """The compiled path operations of a model with one checker (its margin, obstacles and checked
     pairs), the system CoM and the dense checks' resolution; built once and called many times."""
@@ -58,9 +55,9 @@ class SpatialPathKernel:
             raise ValueError(f"SpatialPathKernel: a CoM of 3 numbers expected, got shape {self._com.shape}")
         self._arrays = a = checker.kernel_arrays()               # kept alive: the struct points into them
         self._checker = _Checker(
-            com=_addr(self._com), limits=_addr(a["limits"]), radius=_addr(a["radius"]), boxes=_addr(a["boxes"]),
-            n_box=len(a["boxes"]), spheres=_addr(a["spheres"]), n_sph=len(a["spheres"]),
-            sat_boxes=_addr(a["sat_boxes"]), n_sat=len(a["sat_boxes"]), pairs=_addr(a["pairs"]),
+            com=addr(self._com), limits=addr(a["limits"]), radius=addr(a["radius"]), boxes=addr(a["boxes"]),
+            n_box=len(a["boxes"]), spheres=addr(a["spheres"]), n_sph=len(a["spheres"]),
+            sat_boxes=addr(a["sat_boxes"]), n_sat=len(a["sat_boxes"]), pairs=addr(a["pairs"]),
             n_pairs=len(a["pairs"]), margin=checker.margin, resolution=float(resolution))
         self._checker_ref = ctypes.byref(self._checker)
         self._valid = lib[f"{prefix}_valid_path_spatial"]
@@ -74,7 +71,7 @@ class SpatialPathKernel:
         cfg = np.ascontiguousarray(configs, dtype=float)
         if cfg.ndim != 2 or cfg.shape[1] != 4 + self.n:
             raise ValueError(f"valid_path: configurations (K, {4 + self.n}) expected, got shape {cfg.shape}")
-        rc = self._valid(self._checker_ref, len(cfg), _addr(cfg), int(skip_first))
+        rc = self._valid(self._checker_ref, len(cfg), addr(cfg), int(skip_first))
         if rc < 0:
             raise (ValueError("valid_path: a step of the path is NaN") if rc == -2
                    else RuntimeError("a generated function failed inside the spatial path kernel"))
@@ -99,8 +96,8 @@ class SpatialPathKernel:
         z = max(1, int(window))
         cand, e_new, inc, lengths = np.empty_like(q), np.empty_like(e), np.empty((z, 4)), np.empty(z)
         counts = np.zeros(2, dtype=np.int64)
-        rc = self._shortcut(self._checker_ref, ctypes.byref(params), K, _addr(q), _addr(e), _addr(cand),
-                            _addr(e_new), _addr(inc), _addr(lengths), _addr(counts))
+        rc = self._shortcut(self._checker_ref, ctypes.byref(params), K, addr(q), addr(e), addr(cand),
+                            addr(e_new), addr(inc), addr(lengths), addr(counts))
         if rc == 2:
             raise ValueError("shortcut: a step of the path is NaN")
         if rc:

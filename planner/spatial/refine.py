@@ -39,11 +39,11 @@ from dataclasses import asdict
 import casadi as ca
 import numpy as np
 
-from modelgen.nlp_blocks import SPATIAL_REFINE_KINDS, block_derivatives, spatial_attitude_residual, sx_quat_mul
+from modelgen.nlp_blocks import SPATIAL_REFINE_KINDS, spatial_attitude_residual, sx_quat_mul
 
 from ..path.smooth import cosine_resample
 from ..refine.nlp import Block, build_solver
-from ..refine.problem import DEFAULT_SMOOTHNESS_WEIGHT, compiled_block, objective_hessian
+from ..refine.problem import DEFAULT_SMOOTHNESS_WEIGHT, block_forms, objective_hessian
 from .context import SpatialContext, SpatialTipErrors
 
 __all__ = ["refine_spatial", "clearance_constraints", "TRUST_RADIUS"]
@@ -55,16 +55,13 @@ _BOUND_SHRINK = 1e-7
 REFERENCE_STEPS = 16                # states per segment of the input's clearance
 
 
-def _attitude_block(model, n: int) -> tuple:
+def _attitude_block(model, n: int):
     """The attitude defect of a segment (:func:`modelgen.nlp_blocks.spatial_attitude_residual`): its
-    SX function, its Jacobian, and the model's compiled residual and Jacobian where it has them
-    (every spatial model built by this generator, else None); built once per loaded model."""
-    return model.derive(("refine spatial attitude",), lambda: _attitude_forms(model, n))
-
-
-def _attitude_forms(model, n: int):
-    fn = spatial_attitude_residual(model.casadi("sat_rate_map"), n)
-    return fn, block_derivatives(fn, curvature=False), compiled_block(model, SPATIAL_REFINE_KINDS)
+    :class:`planner.refine.problem.BlockForms`, with the model's compiled residual and Jacobian
+    where it has them (every spatial model built by this generator); built once per loaded model.
+    Its curvature is left out of the Hessian (module docstring)."""
+    return model.derive(("refine spatial attitude",), lambda: block_forms(
+        model, spatial_attitude_residual(model.casadi("sat_rate_map"), n), SPATIAL_REFINE_KINDS, curvature=False))
 
 
 def _tip_block(model, n: int, com, goal) -> ca.Function:
@@ -132,9 +129,9 @@ class _Problem:
         last = np.arange((K - 1) * w, K * w)[None, :]
         # The attitude defects are nearly linear over a refinement's small changes; their curvature
         # (second derivatives of J_ω) costs most of an iteration and is left out of the Hessian.
-        fn, derivatives, compiled = _attitude_block(ctx.model, n)
-        self.blocks = [Block(fn, seg, np.zeros((K - 1, 0)), curvature=False, compiled=compiled,
-                             derivatives=derivatives),
+        attitude = _attitude_block(ctx.model, n)
+        self.blocks = [Block(attitude.fn, seg, np.zeros((K - 1, 0)), curvature=False, compiled=attitude.compiled,
+                             derivatives=attitude.derivatives),
                        Block(_tip_block(ctx.model, n, ctx.com, ctx.goal), last, np.zeros((1, 0))),
                        Block(_tilt_block(ctx.e0, ctx.goal.satellite_max_tilt), last[:, n:], np.zeros((1, 0)))]
         self.n_eq = 4 * (K - 1) + 6

@@ -45,8 +45,14 @@ class SpatialSpace:
         """Eq. 21 with the geodesic attitude angle, broadcasting over leading axes."""
         a, b = np.asarray(a), np.asarray(b)
         dot = np.abs(np.sum(a[..., :4] * b[..., :4], axis=-1))
-        theta = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
         rest = np.sum((a[..., 4:] - b[..., 4:]) ** 2, axis=-1)
+        return self.from_parts(np.clip(dot, 0.0, 1.0), rest)
+
+    @staticmethod
+    def from_parts(c: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """Eq. 21 from c = |<ε_a, ε_b>| clipped to [0, 1] and the other coordinates' summed squared
+        differences (:class:`planner.spatial.nearest.SpatialNearest` has them from its kernel)."""
+        theta = 2.0 * np.arccos(c)
         return np.sqrt(theta ** 2 + rest)
 
     def sample(self, rng: np.random.Generator, count: int) -> np.ndarray:

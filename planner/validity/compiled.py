@@ -8,6 +8,7 @@ import ctypes
 import numpy as np
 
 from ..model import Model
+from ..model import array_address as addr
 from .reference import CollisionChecker
 
 __all__ = ["CompiledChecker", "ValidityKernel", "BoundChecker"]
@@ -32,7 +33,6 @@ class ValidityKernel:
         cfg = np.ascontiguousarray(configs, dtype=np.float64).reshape(-1, self.n + 1)
         arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (com, limits, obstacles, sat_half)]
         out = np.empty(len(cfg))
-        addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
         if self._fn(len(cfg), addr(cfg), addr(arrays[0]), addr(arrays[1]), addr(arrays[2]),
                     len(arrays[2]) if arrays[2].size else 0, addr(arrays[3]), addr(out)):
             raise RuntimeError("valid_configurations failed")

@@ -9,6 +9,7 @@ import ctypes
 import numpy as np
 
 from ..model import Model
+from ..model import array_address as addr
 from .spatial import SpatialChecker
 
 __all__ = ["CompiledSpatialChecker"]
@@ -65,7 +66,6 @@ class CompiledSpatialChecker:
         reference's distances of those kinds, minimised, within 1e-13 m (tested)."""
         cfg, com = self._arguments(configs, com)
         out = np.empty(len(cfg))
-        addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
         if len(cfg) and self._clearance(len(cfg), addr(cfg), addr(com), addr(self._radius), addr(self._boxes),
                                         len(self._boxes), addr(self._spheres), len(self._spheres), addr(self._sat),
                                         len(self._sat), addr(out)):
@@ -76,7 +76,6 @@ class CompiledSpatialChecker:
         """(N,) bool of configuration rows (ε, q), shape (N, 4 + n), system CoM ``com``."""
         cfg, com = self._arguments(configs, com)
         out = np.empty(len(cfg))
-        addr = lambda a: a.__array_interface__["data"][0]  # noqa: E731
         if self._fn(len(cfg), addr(cfg), addr(com), addr(self._limits), addr(self._radius),
                     addr(self._boxes), len(self._boxes), addr(self._spheres), len(self._spheres),
                     addr(self._sat), len(self._sat), addr(self._pairs), len(self._pairs), self.margin, addr(out)):

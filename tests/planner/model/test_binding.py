@@ -246,3 +246,12 @@ def test_kernel_layout_checks_the_mirrored_structs_and_returns_the_extra_sizes(m
         _fields_ = [("x", ctypes.c_double)]
     with pytest.raises(RuntimeError, match="the postprocess kernel's Short has .* bytes, its binding 8: rebuild"):
         model.kernel_layout("postprocess", (_Checker, Short))
+
+
+def test_array_address_is_the_first_elements():
+    import ctypes
+
+    from planner.model import array_address
+    a = np.arange(6.0)
+    assert array_address(a) == a.ctypes.data and array_address(a[2:]) == a.ctypes.data + 2 * 8
+    assert ctypes.c_double.from_address(array_address(a[3:])).value == 3.0

@@ -151,3 +151,11 @@ def test_new_figure_is_an_agg_figure_that_saves_a_png_of_its_size(tmp_path):
     fig.savefig(tmp_path / "f.png")
     with Image.open(tmp_path / "f.png") as img:
         assert img.format == "PNG" and img.size == (200, 150)
+
+
+def test_png_bytes_are_what_savefig_writes(tmp_path):
+    from planner.plots.scene import new_figure, png_bytes
+    fig = new_figure(2.0, 1.5)
+    fig.add_subplot().plot([0, 1], [1, 0])
+    fig.savefig(tmp_path / "f.png", dpi=50)
+    assert png_bytes(fig, 50) == (tmp_path / "f.png").read_bytes() and png_bytes(fig, 50)[:8] == b"\x89PNG\r\n\x1a\n"

@@ -139,14 +139,14 @@ def test_clearance_constraints_linearise_the_pairs_within_the_screen(ctx):
 
 
 def test_the_compiled_attitude_block_refines_to_the_doubles_of_the_virtual_machine(refined, monkeypatch):
-    import planner.spatial.refine as spatial_refine
+    import planner.refine.problem as refine_problem
     at, q, out, delivered, report = refined
     key = ("refine spatial attitude",)
-    assert at.model.derived[key][2] is not None                  # the model's compiled residual and Jacobian
-    monkeypatch.setattr(spatial_refine, "compiled_block", lambda model, kinds: None)
+    assert at.model.derived[key].compiled is not None            # the model's compiled residual and Jacobian
+    monkeypatch.setattr(refine_problem, "compiled_block", lambda model, kinds: None)
     monkeypatch.delitem(at.model.derived, key)
     vm, vm_delivered, vm_report = refine_spatial(at, q)
-    assert at.model.derived[key][2] is None
+    assert at.model.derived[key].compiled is None
     assert vm.tobytes() == out.tobytes() and vm_delivered == delivered
     assert vm_report["iterations"] == report["iterations"] and vm_report["after"] == report["after"]
 
