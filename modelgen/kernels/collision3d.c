@@ -148,24 +148,54 @@ static double point_box(const double* p, const box3* bx) {
   return sqrt(v);
 }
 
+/* What the separating-axis tests of two boxes (the second grown by `grow`) read: the second's
+   centre in the first's axes (t), the rotation between their axes (rel), its magnitudes padded by
+   1e-12 (a), and the half extents (h1, h2). */
+typedef struct { double rel[9], t[3], a[9], h1[3], h2[3]; } box_pair;
+
+static void box_pair_setup(const box3* b1, const box3* b2, double grow, box_pair* bp) {
+  double d[3];
+  int i, j, k;
+  for (k = 0; k < 3; ++k) { d[k] = b2->c[k] - b1->c[k]; bp->h1[k] = b1->h[k]; bp->h2[k] = b2->h[k] + grow; }
+  for (i = 0; i < 3; ++i) {
+    bp->t[i] = b1->R[i] * d[0] + b1->R[3 + i] * d[1] + b1->R[6 + i] * d[2];
+    for (j = 0; j < 3; ++j) {
+      bp->rel[3 * i + j] = b1->R[i] * b2->R[j] + b1->R[3 + i] * b2->R[3 + j] + b1->R[6 + i] * b2->R[6 + j];
+      bp->a[3 * i + j] = fabs(bp->rel[3 * i + j]) + 1e-12;
+    }
+  }
+}
+
+/* The test on the first box's axis i, and on the second's axis j: the boxes' centres apart along it
+   and their half widths along it (their sum, *width); the axis separates them if the first exceeds
+   it. */
+static double box_first_axis(const box_pair* bp, int i, double* width) {
+  const double *a = bp->a, *h2 = bp->h2;
+  *width = bp->h1[i] + a[3 * i] * h2[0] + a[3 * i + 1] * h2[1] + a[3 * i + 2] * h2[2];
+  return fabs(bp->t[i]);
+}
+
+static double box_second_axis(const box_pair* bp, int j, double* width) {
+  const double *t = bp->t, *rel = bp->rel, *a = bp->a, *h1 = bp->h1;
+  double tj = t[0] * rel[j] + t[1] * rel[3 + j] + t[2] * rel[6 + j];
+  *width = h1[0] * a[j] + h1[1] * a[3 + j] + h1[2] * a[6 + j] + bp->h2[j];
+  return fabs(tj);
+}
+
 /* Do two boxes overlap (the second grown by `grow`)?  Separating axes: the 6 face normals and
    the 9 edge cross products. */
 static int box_box(const box3* b1, const box3* b2, double grow) {
-  double rel[9], t[3], d[3], a[9], h1[3], h2[3];
-  int i, j, k;
-  for (k = 0; k < 3; ++k) { d[k] = b2->c[k] - b1->c[k]; h1[k] = b1->h[k]; h2[k] = b2->h[k] + grow; }
+  box_pair bp;
+  const double *rel = bp.rel, *t = bp.t, *a = bp.a, *h1 = bp.h1, *h2 = bp.h2;
+  int i, j;
+  box_pair_setup(b1, b2, grow, &bp);
   for (i = 0; i < 3; ++i) {
-    t[i] = b1->R[i] * d[0] + b1->R[3 + i] * d[1] + b1->R[6 + i] * d[2];
-    for (j = 0; j < 3; ++j) {
-      rel[3 * i + j] = b1->R[i] * b2->R[j] + b1->R[3 + i] * b2->R[3 + j] + b1->R[6 + i] * b2->R[6 + j];
-      a[3 * i + j] = fabs(rel[3 * i + j]) + 1e-12;
-    }
+    double width, apart = box_first_axis(&bp, i, &width);
+    if (apart > width) return 0;
   }
-  for (i = 0; i < 3; ++i)
-    if (fabs(t[i]) > h1[i] + a[3 * i] * h2[0] + a[3 * i + 1] * h2[1] + a[3 * i + 2] * h2[2]) return 0;
   for (j = 0; j < 3; ++j) {
-    double tj = t[0] * rel[j] + t[1] * rel[3 + j] + t[2] * rel[6 + j];
-    if (fabs(tj) > h1[0] * a[j] + h1[1] * a[3 + j] + h1[2] * a[6 + j] + h2[j]) return 0;
+    double width, apart = box_second_axis(&bp, j, &width);
+    if (apart > width) return 0;
   }
   for (i = 0; i < 3; ++i) {
     int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
@@ -309,5 +339,102 @@ SR_EXPORT int SR_FN(clearance_spatial)(casadi_int n, const double* cfg, const do
     out[i] = least;
   }
 #undef SR_LOWER
+  return 0;
+}
+
+/* ---- How far a valid configuration may turn about the system CoM and stay valid ----
+   The shortcut turns the rest of a path: (ε, q) becomes (T ⊗ ε, q), every point of the robot
+   com + R(ε) h(q) rotated about the CoM by T.  The joints and the distances of the robot's parts
+   to each other stay (links to the satellite's boxes, the checked pairs); each distance to an
+   obstacle falls by at most T's angle times the distance from the CoM of the farthest point of
+   the part that moves (a turn's chord is shorter than its arc).  So do the separating-axis tests
+   of a satellite box and an obstacle box on their face normals: on the obstacle's, which stay
+   put, the satellite box's centre moves by at most the angle times its distance from the CoM, its
+   half width by at most the angle times its half diagonal; on the satellite box's, which turn with
+   it, the obstacle's centre and half width do as much, seen from the satellite. */
+
+static double norm3(const double* a, const double* b) {
+  double d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return sqrt(dot3(d, d));
+}
+
+/* *least lowered to the turn v (*bad set if v is NaN). */
+static void lower_turn(double v, double* least, int* bad) {
+  if (v != v) *bad = 1;
+  else if (v < *least) *least = v;
+}
+
+/* The turn a clearance `gap` (beyond a test's limit) allows a part reaching `reach` from the CoM. */
+static double turn_for(double gap, double reach) {
+  return (gap - SR_APART) / reach;
+}
+
+/* For each of n valid configurations cfg[i] = (ε (4), q (NJ)), the arguments of valid_spatial:
+   out[i] = an angle (rad) by which it may turn about the CoM and stay valid, with every distance
+   it moves still SR_APART beyond its test's limit (the verdicts then cannot differ, whatever the
+   rounding), or -1 if none is certain: a distance that stays is within SR_APART of its limit,
+   no axis of an obstacle box separates a satellite box from it by more than SR_APART, or a
+   number is not finite. */
+SR_EXPORT int SR_FN(turn_allowance_spatial)(casadi_int n, const double* cfg, const double* com, const double* radius,
+                                            const double* boxes, casadi_int n_box, const double* spheres,
+                                            casadi_int n_sph, const double* sat_boxes, casadi_int n_sat,
+                                            const long long* pairs, casadi_int n_pairs, double margin, double* out) {
+  double p[NP][3], sat[3], R[9], a[3], b[3], reach[NJ];
+  box3 bx, sb;
+  box_pair bp;
+  casadi_int i, k, m, j;
+  for (i = 0; i < n; ++i) {
+    double least = INFINITY;
+    int bad = 0;
+    if (spatial_geometry(cfg + i * (4 + NJ), com, p, sat, R)) return 1;
+    for (k = 0; k < NJ; ++k) reach[k] = fmax(norm3(p[k], com), norm3(p[k + 1], com));
+    for (m = 0; m < n_box; ++m) {
+      load_box(boxes + 15 * m, &bx);
+      for (k = 0; k < NJ; ++k) {
+        to_box(&bx, p[k], a);
+        to_box(&bx, p[k + 1], b);
+        lower_turn(turn_for(segment_box(a, b, &bx) - radius[k] - margin, reach[k]), &least, &bad);
+      }
+    }
+    for (m = 0; m < n_sph; ++m)
+      for (k = 0; k < NJ; ++k)
+        lower_turn(turn_for(point_segment(spheres + 4 * m, p[k], p[k + 1]) - spheres[4 * m + 3] - radius[k] - margin,
+                            reach[k]), &least, &bad);
+    for (j = 0; j < n_sat; ++j) {
+      double centre;
+      place(sat_boxes + 15 * j, R, sat, &sb);
+      centre = norm3(sb.c, com);
+      for (k = 1; k < NJ; ++k) {
+        to_box(&sb, p[k], a);
+        to_box(&sb, p[k + 1], b);
+        if (!(segment_box(a, b, &sb) - radius[k] - margin > SR_APART)) bad = 1;
+      }
+      for (m = 0; m < n_sph; ++m)
+        lower_turn(turn_for(point_box(spheres + 4 * m, &sb) - spheres[4 * m + 3] - margin,
+                            centre + sqrt(dot3(sb.h, sb.h))), &least, &bad);
+      sb.h[0] += margin; sb.h[1] += margin; sb.h[2] += margin;     /* as the check grows it */
+      for (m = 0; m < n_box; ++m) {
+        double best = -INFINITY, width, apart, own, obstacle;
+        int axis;
+        load_box(boxes + 15 * m, &bx);
+        box_pair_setup(&sb, &bx, 0.0, &bp);
+        own = centre + sqrt(dot3(sb.h, sb.h));                 /* the satellite box, on the obstacle's axes */
+        obstacle = norm3(bx.c, com) + sqrt(dot3(bx.h, bx.h));  /* the obstacle, on the satellite box's */
+        for (axis = 0; axis < 3; ++axis) {                     /* the best axis decides: NaNs never do */
+          double v;
+          apart = box_second_axis(&bp, axis, &width);
+          if ((v = turn_for(apart - width, own)) > best) best = v;
+          apart = box_first_axis(&bp, axis, &width);
+          if ((v = turn_for(apart - width, obstacle)) > best) best = v;
+        }
+        lower_turn(best, &least, &bad);
+      }
+    }
+    for (m = 0; m < n_pairs; ++m) {
+      long long pa = pairs[2 * m], pb = pairs[2 * m + 1];
+      if (!(segment_segment(p[pa], p[pa + 1], p[pb], p[pb + 1]) - radius[pa] - radius[pb] > SR_APART)) bad = 1;
+    }
+    out[i] = bad || !(least > 0.0) ? -1.0 : least;
+  }
   return 0;
 }

@@ -62,4 +62,11 @@ SR_EXPORT int SR_FN(valid_spatial)(casadi_int n, const double* cfg, const double
                                    casadi_int n_sat, const long long* pairs, casadi_int n_pairs, double margin,
                                    double* out);
 
+/* collision3d.c: for each of n valid spatial configurations, out[k] = an angle (rad) by which it may
+   turn about the system CoM and stay valid, or -1 if none is certain. */
+SR_EXPORT int SR_FN(turn_allowance_spatial)(casadi_int n, const double* cfg, const double* com, const double* radius,
+                                            const double* boxes, casadi_int n_box, const double* spheres,
+                                            casadi_int n_sph, const double* sat_boxes, casadi_int n_sat,
+                                            const long long* pairs, casadi_int n_pairs, double margin, double* out);
+
 #endif

@@ -9,7 +9,9 @@
      points and the attitudes are the same to the last bit;
    - a path is checked as SpatialContext.valid_path checks it: its first configuration, then
      m interpolations j / m (j = 1..m) of each segment, m the path's largest joint step or
-     attitude angle over the resolution, rounded up, within [1, 64];
+     attitude angle over the resolution, rounded up, within [1, 64]; the rest of the path a move
+     turns skips the segments checked before that have turned by less than they allow, which
+     cannot change a verdict (s3_valid_turned);
    - the angles (geodesic, 2 atan2(|v|, |w|)) are computed with libm's atan2, NumPy's arctan2 may
      use its own vector routines: a decision could depend on that only at an exact tie of an
      angle with its limit or of a step count with an integer; so could one on the tip's position
@@ -57,9 +59,21 @@ typedef struct {                    /* mirrored by planner/spatial/path_kernel.p
   long long window, sweeps, stride;
 } s3_shortcut;
 
+/* The turned rest's segments checked before (s3_valid_turned). */
+typedef struct {                    /* mirrored by planner/spatial/path_kernel.py (size checked) */
+  long long* m;                     /* K: the subdivision segment k was checked at, 0 if none is kept */
+  double* allowance;                /* K: the least turn its configurations allow (rad) */
+  double* joints;                   /* K x 2 x NJ: its ends' joints then */
+  double* attitudes;                /* K x (S3_MAXSUB + 1) x 4: its configurations' attitudes then */
+  long long skipped, kept;          /* segments not checked again; segments checked and kept */
+} s3_turns;
+
+/* The structs' sizes, then the attitudes s3_turns keeps per segment. */
 SR_EXPORT void SR_FN(path3d_struct_sizes)(long long* sizes) {
   sizes[0] = (long long)sizeof(s3_checker);
   sizes[1] = (long long)sizeof(s3_shortcut);
+  sizes[2] = (long long)sizeof(s3_turns);
+  sizes[3] = S3_MAXSUB + 1;
 }
 
 /* v / np.linalg.norm(v) of a quaternion, in place. */
@@ -87,18 +101,17 @@ static int s3_valid(const s3_checker* C, const double* cfg) {
   return ok > 0.5;
 }
 
-/* The stretch of rows a..b-1 of the path, as SpatialContext.valid_path (row k's attitude at
-   e + k es, its joints at q + k qs: separate arrays, or the two parts of configuration rows):
-   its first configuration (unless first is 0), then each segment's interpolations at the
-   stretch's subdivision (slerp_steps for the attitude: normalised linear interpolation, b's sign
-   flipped onto a's hemisphere).  1 valid, 0 not, -1 a generated function failed, -2 a step is
-   NaN: SpatialContext.dense computes the subdivision before anything is checked, and NumPy does
-   not convert a NaN one to an integer. */
-static int s3_valid_path(const s3_checker* C, const double* e, long long es, const double* q, long long qs,
-                         long long a, long long b, int first) {
-  double cfg[NC], largest = 0.0, m_real;
+/* The subdivision m of the stretch of rows a..b-1 (row k's attitude at e + k es, its joints at
+   q + k qs): its largest joint step or attitude angle over the resolution, rounded up, within
+   [1, S3_MAXSUB]; 0 for fewer than two rows.  0, or -2 if a step is NaN: SpatialContext.dense
+   computes the subdivision before anything is checked, and NumPy does not convert a NaN one to
+   an integer. */
+static int s3_subdivision(const s3_checker* C, const double* e, long long es, const double* q, long long qs,
+                          long long a, long long b, int* m) {
+  double largest = 0.0, m_real;
   long long k;
-  int m = 0, j, c, ok;
+  int c;
+  *m = 0;
   for (k = a; k + 1 < b; ++k) {
     double step = s3_angle(e + k * es, e + (k + 1) * es), joint = 0.0;
     for (c = 0; c < NJ; ++c) {
@@ -111,25 +124,126 @@ static int s3_valid_path(const s3_checker* C, const double* e, long long es, con
   if (b - a >= 2) {
     m_real = ceil(largest / C->resolution);
     if (m_real != m_real) return -2;
-    m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
+    *m = m_real < 1 ? 1 : (m_real > S3_MAXSUB ? S3_MAXSUB : (int)m_real);
   }
+  return 0;
+}
+
+/* A segment's configurations as the dense check makes them: row 0 its start (ea, qa) as it is,
+   rows j = 1..m its interpolations at j / m (slerp_steps for the attitude: normalised linear
+   interpolation, e1's sign flipped onto ea's hemisphere). */
+static void s3_segment_configs(const double* ea, const double* e1, const double* qa, const double* qb, int m,
+                               double* cfgs) {
+  double eb[4], prod[4];
+  int c, j;
+  memcpy(cfgs, ea, 4 * sizeof(double));
+  memcpy(cfgs + 4, qa, NJ * sizeof(double));
+  for (c = 0; c < 4; ++c) prod[c] = ea[c] * e1[c];
+  for (c = 0; c < 4; ++c) eb[c] = pp_sum(prod, 4, 1) < 0 ? -e1[c] : e1[c];
+  for (j = 1; j <= m; ++j) {
+    double t = (double)j / m, *cfg = cfgs + j * NC;
+    for (c = 0; c < 4; ++c) cfg[c] = ea[c] + t * (eb[c] - ea[c]);
+    s3_normalise(cfg);
+    for (c = 0; c < NJ; ++c) cfg[4 + c] = qa[c] + t * (qb[c] - qa[c]);
+  }
+}
+
+/* The stretch of rows a..b-1 of the path, as SpatialContext.valid_path (row k's attitude at
+   e + k es, its joints at q + k qs: separate arrays, or the two parts of configuration rows):
+   its first configuration (unless first is 0), then each segment's interpolations at the
+   stretch's subdivision.  1 valid, 0 not, -1 a generated function failed, -2 a step is NaN. */
+static int s3_valid_path(const s3_checker* C, const double* e, long long es, const double* q, long long qs,
+                         long long a, long long b, int first) {
+  double cfgs[(S3_MAXSUB + 1) * NC];
+  long long k;
+  int m, j, ok;
+  if ((ok = s3_subdivision(C, e, es, q, qs, a, b, &m))) return ok;
   if (first) {
-    memcpy(cfg, e + a * es, 4 * sizeof(double));
-    memcpy(cfg + 4, q + a * qs, NJ * sizeof(double));
-    if ((ok = s3_valid(C, cfg)) != 1) return ok;
+    memcpy(cfgs, e + a * es, 4 * sizeof(double));
+    memcpy(cfgs + 4, q + a * qs, NJ * sizeof(double));
+    if ((ok = s3_valid(C, cfgs)) != 1) return ok;
   }
   for (k = a; k + 1 < b; ++k) {
-    const double *ea = e + k * es, *e1 = e + (k + 1) * es, *qa = q + k * qs, *qb = q + (k + 1) * qs;
-    double eb[4], prod[4];
-    for (c = 0; c < 4; ++c) prod[c] = ea[c] * e1[c];
-    for (c = 0; c < 4; ++c) eb[c] = pp_sum(prod, 4, 1) < 0 ? -e1[c] : e1[c];
-    for (j = 1; j <= m; ++j) {
-      double t = (double)j / m;
-      for (c = 0; c < 4; ++c) cfg[c] = ea[c] + t * (eb[c] - ea[c]);
-      s3_normalise(cfg);
-      for (c = 0; c < NJ; ++c) cfg[4 + c] = qa[c] + t * (qb[c] - qa[c]);
-      if ((ok = s3_valid(C, cfg)) != 1) return ok;
+    s3_segment_configs(e + k * es, e + (k + 1) * es, q + k * qs, q + (k + 1) * qs, m, cfgs);
+    for (j = 1; j <= m; ++j)
+      if ((ok = s3_valid(C, cfgs + j * NC)) != 1) return ok;
+  }
+  return 1;
+}
+
+/* ---- The turned rest: segments checked once ----
+   A move turns the rest of the path about the system CoM (collision3d.c, turn_allowance_spatial).
+   A segment of the rest found valid at subdivision m keeps its ends' joints, its configurations'
+   attitudes and the least turn they allow.  Checked again at the same m with the same joints (bit
+   for bit: a move elsewhere leaves them), each configuration is the one kept, turned about the CoM
+   by the rotation between its attitude now and then; if no such angle exceeds the allowance,
+   every test keeps its verdict and the segment is skipped.
+   The configurations checked are the others, in the same order, so the first invalid one, and
+   the answer, are those of s3_valid_path. */
+
+/* The angle of the rotation between unit quaternions s and c (4 asin(|s - c| / 2), c on s's
+   hemisphere: accurate for small angles), rounded up. */
+static double s3_turn_angle(const double* s, const double* c) {
+  double dot = 0.0, d2 = 0.0, sign;
+  int k;
+  for (k = 0; k < 4; ++k) dot += s[k] * c[k];
+  sign = dot < 0.0 ? -1.0 : 1.0;
+  for (k = 0; k < 4; ++k) { double d = s[k] - sign * c[k]; d2 += d * d; }
+  return 4.0 * asin(fmin(1.0, 0.5 * sqrt(d2))) + 1e-12;
+}
+
+/* Is segment k, at subdivision m with configurations cfgs between joints qa and qb, one kept whose
+   configurations have all turned by less than they allow? */
+static int s3_turn_within(const s3_turns* T, long long k, int m, const double* qa, const double* qb,
+                          const double* cfgs) {
+  const double *kept = T->attitudes + k * (S3_MAXSUB + 1) * 4, *joints = T->joints + k * 2 * NJ;
+  int j;
+  if (T->m[k] != m || memcmp(joints, qa, NJ * sizeof(double)) || memcmp(joints + NJ, qb, NJ * sizeof(double)))
+    return 0;
+  for (j = 0; j <= m; ++j)
+    if (!(s3_turn_angle(cfgs + j * NC, kept + j * 4) <= T->allowance[k])) return 0;
+  return 1;
+}
+
+/* Keep segment k's configurations cfgs (all valid) at subdivision m between joints qa and qb, with
+   what they allow; none is kept if a generated function failed or they allow no turn. */
+static void s3_keep(const s3_checker* C, s3_turns* T, long long k, int m, const double* qa, const double* qb,
+                    const double* cfgs) {
+  double allow[S3_MAXSUB + 1], least = INFINITY;
+  int j;
+  T->m[k] = 0;
+  if (SR_FN(turn_allowance_spatial)(m + 1, cfgs, C->com, C->radius, C->boxes, C->n_box, C->spheres, C->n_sph,
+                                    C->sat_boxes, C->n_sat, C->pairs, C->n_pairs, C->margin, allow)) return;
+  for (j = 0; j <= m; ++j) least = allow[j] < least ? allow[j] : least;
+  if (!(least > 0.0)) return;
+  for (j = 0; j <= m; ++j) memcpy(T->attitudes + (k * (S3_MAXSUB + 1) + j) * 4, cfgs + j * NC, 4 * sizeof(double));
+  memcpy(T->joints + k * 2 * NJ, qa, NJ * sizeof(double));
+  memcpy(T->joints + k * 2 * NJ + NJ, qb, NJ * sizeof(double));
+  T->allowance[k] = least;
+  T->m[k] = m;
+  T->kept++;
+}
+
+/* s3_valid_path(C, e, 4, q, NJ, a, b, 1) of a turned rest (b - a >= 2), its segments checked
+   before skipped while they have turned by less than they allow, the others kept. */
+static int s3_valid_turned(const s3_checker* C, s3_turns* T, const double* e, const double* q, long long a,
+                           long long b) {
+  double cfgs[(S3_MAXSUB + 1) * NC];
+  long long k;
+  int m, j, ok;
+  if ((ok = s3_subdivision(C, e, 4, q, NJ, a, b, &m))) return ok;
+  for (k = a; k + 1 < b; ++k) {
+    const double *qa = q + k * NJ, *qb = q + (k + 1) * NJ;
+    s3_segment_configs(e + k * 4, e + (k + 1) * 4, qa, qb, m, cfgs);
+    if (s3_turn_within(T, k, m, qa, qb, cfgs)) {
+      T->skipped++;
+      continue;
     }
+    for (j = k == a ? 0 : 1; j <= m; ++j)      /* the rest's first configuration, then the segments' */
+      if ((ok = s3_valid(C, cfgs + j * NC)) != 1) return ok;
+    /* A segment's start past the first was checked as the previous one's end, interpolated:
+       kept only once checked as it is. */
+    if (k == a || s3_valid(C, cfgs) == 1) s3_keep(C, T, k, m, qa, qb, cfgs);
   }
   return 1;
 }
@@ -188,7 +302,7 @@ static void s3_cumprod(const double* start, double* inc, long long count, double
    left, the final tip errors and tilt within their limits, then the moved stretch i..j and the
    turned rest j..K-1 valid.  e_new (K x 4) receives the candidate's attitudes; inc (window x 4) is
    scratch.  1 accepted, 0 not, -1 a generated function failed, -2 a step was NaN. */
-static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K, const double* cand,
+static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, s3_turns* T, long long K, const double* cand,
                          const double* e, double* e_new, double* inc, long long i, long long j) {
   casadi_real w[S3_W];
   casadi_int iw[S3_IW];
@@ -214,7 +328,7 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
   if (s3_tip_errors(C, S, e_new + (K - 1) * 4, cand + (K - 1) * NJ, &pos, &ang, &tilt)) return -1;
   if (pos > S->position_limit || ang > S->angle_limit || tilt > S->tilt_limit) return 0;
   ok = s3_valid_path(C, e_new, 4, cand, NJ, i, j + 1, 1);
-  if (ok == 1 && K - j > 1) ok = s3_valid_path(C, e_new, 4, cand, NJ, j, K, 1);
+  if (ok == 1 && K - j > 1) ok = s3_valid_turned(C, T, e_new, cand, j, K);
   return ok;
 }
 
@@ -222,10 +336,11 @@ static int s3_acceptable(const s3_checker* C, const s3_shortcut* S, long long K,
    each window i..i+window (i advancing by stride) moved onto the chord at their arc-length
    fractions, kept if the acceptance test passes; until a sweep moves nothing.  q (K x NJ) and its
    attitudes e (K x 4) are updated in place; cand (K x NJ), e_new (K x 4), inc (window x 4) and
-   lengths (window) are scratch.  counts: accepted moves, trials.  Returns 0, 1 if a generated
-   function failed, 2 if a step was NaN. */
-SR_EXPORT int SR_FN(shortcut_spatial)(const s3_checker* C, const s3_shortcut* S, long long K, double* q,
-                                      double* e, double* cand, double* e_new, double* inc, double* len,
+   lengths (window) are scratch, and so is T (its m zeroed: no segment kept), which counts the
+   turned rest's segments skipped and kept.  counts: accepted moves, trials.  Returns 0, 1 if a
+   generated function failed, 2 if a step was NaN. */
+SR_EXPORT int SR_FN(shortcut_spatial)(const s3_checker* C, const s3_shortcut* S, s3_turns* T, long long K,
+                                      double* q, double* e, double* cand, double* e_new, double* inc, double* len,
                                       long long* counts) {
   long long z = S->window, stride = S->stride > 1 ? S->stride : 1, sweep, i;
   counts[0] = counts[1] = 0;
@@ -237,7 +352,7 @@ SR_EXPORT int SR_FN(shortcut_spatial)(const s3_checker* C, const s3_shortcut* S,
       int ok;
       if (!sw_chord(q, cand, i, z, len)) continue;
       counts[1]++;
-      ok = s3_acceptable(C, S, K, cand, e, e_new, inc, i, i + z);
+      ok = s3_acceptable(C, S, T, K, cand, e, e_new, inc, i, i + z);
       if (ok < 0) return ok == -2 ? 2 : 1;
       sw_settle(q, cand, i, z, ok);
       if (ok) {

@@ -13,7 +13,7 @@ import numpy as np
 from ..model import array_address as addr
 from ..validity.spatial_compiled import CompiledSpatialChecker
 
-__all__ = ["SpatialShortcutLimits", "SpatialPathKernel", "path_kernel"]
+__all__ = ["SpatialShortcutLimits", "ShortcutCounts", "SpatialPathKernel", "path_kernel"]
 
 _ll, _dbl, _p = ctypes.c_longlong, ctypes.c_double, ctypes.c_void_p
 
@@ -27,6 +27,20 @@ class _Checker(ctypes.Structure):
 class _Shortcut(ctypes.Structure):
     _fields_ = [("goal_position", _dbl * 3), ("goal_quat", _dbl * 4), ("e0", _dbl * 4), ("position_limit", _dbl),
                 ("angle_limit", _dbl), ("tilt_limit", _dbl), ("window", _ll), ("sweeps", _ll), ("stride", _ll)]
+
+
+class _Turns(ctypes.Structure):
+    _fields_ = [("m", _p), ("allowance", _p), ("joints", _p), ("attitudes", _p), ("skipped", _ll), ("kept", _ll)]
+
+
+@dataclass(frozen=True)
+class ShortcutCounts:
+    """What a shortcutting did: moves accepted of the trials, and the segments of the turned rests
+    skipped (checked before, turned by less than they allow) and kept for that."""
+    moves: int
+    trials: int
+    skipped: int
+    kept: int
 
 
 @dataclass(frozen=True)
@@ -47,7 +61,7 @@ class SpatialPathKernel:
 
     def __init__(self, model, checker: CompiledSpatialChecker, com, resolution: float):
         lib, prefix = model.lib, model.robot.c_name
-        model.kernel_layout("path3d", (_Checker, _Shortcut))
+        (self._kept_attitudes,) = model.kernel_layout("path3d", (_Checker, _Shortcut, _Turns), extra=1)
         self.model, self.n = model, model.n
         self._com = np.array(com, dtype=float)          # a copy: the cache's key is its bytes
         self._com.flags.writeable = False
@@ -63,7 +77,8 @@ class SpatialPathKernel:
         self._valid = lib[f"{prefix}_valid_path_spatial"]
         self._valid.argtypes, self._valid.restype = [_p, _ll, _p, _ll], ctypes.c_int
         self._shortcut = lib[f"{prefix}_shortcut_spatial"]
-        self._shortcut.argtypes, self._shortcut.restype = [_p, _p, _ll] + [_p] * 7, ctypes.c_int
+        self._shortcut.argtypes, self._shortcut.restype = [_p, _p, _p, _ll] + [_p] * 7, ctypes.c_int
+        self.last_shortcut: ShortcutCounts | None = None
 
     def valid_path(self, configs: np.ndarray, skip_first: bool = False) -> bool:
         """:meth:`SpatialContext.valid_path` of the rows (ε, q) (K, 4 + n), or of every dense
@@ -80,7 +95,7 @@ class SpatialPathKernel:
     def shortcut(self, points: np.ndarray, attitudes: np.ndarray, limits: SpatialShortcutLimits, window: int,
                  sweeps: int, stride: int = 1) -> tuple[np.ndarray, int]:
         """The shortcutting of the joint path ``points`` (K, n), whose attitudes are ``attitudes``
-        (K, 4): the new path and the number of accepted moves."""
+        (K, 4): the new path and the number of accepted moves (:attr:`last_shortcut` has more)."""
         q = np.array(points, dtype=float, order="C")
         e = np.array(attitudes, dtype=float, order="C")
         K, n = q.shape
@@ -96,8 +111,14 @@ class SpatialPathKernel:
         z = max(1, int(window))
         cand, e_new, inc, lengths = np.empty_like(q), np.empty_like(e), np.empty((z, 4)), np.empty(z)
         counts = np.zeros(2, dtype=np.int64)
-        rc = self._shortcut(self._checker_ref, ctypes.byref(params), K, addr(q), addr(e), addr(cand),
-                            addr(e_new), addr(inc), addr(lengths), addr(counts))
+        kept_m, allowance, kept_joints = np.zeros(K, dtype=np.int64), np.empty(K), np.empty((K, 2, n))
+        kept_attitudes = np.empty((K, self._kept_attitudes, 4))     # 2 KB a point: the path was checked at K
+        turns = _Turns(m=addr(kept_m), allowance=addr(allowance), joints=addr(kept_joints),
+                       attitudes=addr(kept_attitudes))
+        rc = self._shortcut(self._checker_ref, ctypes.byref(params), ctypes.byref(turns), K, addr(q), addr(e),
+                            addr(cand), addr(e_new), addr(inc), addr(lengths), addr(counts))
+        self.last_shortcut = ShortcutCounts(moves=int(counts[0]), trials=int(counts[1]), skipped=turns.skipped,
+                                            kept=turns.kept)
         if rc == 2:
             raise ValueError("shortcut: a step of the path is NaN")
         if rc:

@@ -35,6 +35,9 @@ class CompiledSpatialChecker:
         self._clearance = model.lib[f"{model.robot.c_name}_clearance_spatial"]
         self._clearance.argtypes = [_c_int, p, p, p, p, _c_int, p, _c_int, p, _c_int, p]
         self._clearance.restype = ctypes.c_int
+        self._allowance = model.lib[f"{model.robot.c_name}_turn_allowance_spatial"]
+        self._allowance.argtypes = [_c_int, p, p, p, p, _c_int, p, _c_int, p, _c_int, p, _c_int, ctypes.c_double, p]
+        self._allowance.restype = ctypes.c_int
         self._limits = np.ascontiguousarray(np.column_stack([reference.lower, reference.upper]).ravel())
         self._radius = np.ascontiguousarray(reference.radius, dtype=np.float64)
         self._boxes = _box_rows(reference.boxes)
@@ -70,6 +73,19 @@ class CompiledSpatialChecker:
                                         len(self._boxes), addr(self._spheres), len(self._spheres), addr(self._sat),
                                         len(self._sat), addr(out)):
             raise RuntimeError("clearance_spatial failed")
+        return out
+
+    def turn_allowances(self, configs: np.ndarray, com) -> np.ndarray:
+        """(N,) for each valid configuration (ε, q): an angle (rad) by which it may turn about the
+        system CoM ``com`` ((T ⊗ ε, q), T of at most that angle) and stay valid, every distance it
+        moves still 1e-9 m beyond its test's limit; -1 where none is certain (the shortcut's turned
+        rest, ``modelgen/kernels/collision3d.c``)."""
+        cfg, com = self._arguments(configs, com)
+        out = np.empty(len(cfg))
+        if len(cfg) and self._allowance(len(cfg), addr(cfg), addr(com), addr(self._radius), addr(self._boxes),
+                                        len(self._boxes), addr(self._spheres), len(self._spheres), addr(self._sat),
+                                        len(self._sat), addr(self._pairs), len(self._pairs), self.margin, addr(out)):
+            raise RuntimeError("turn_allowance_spatial failed")
         return out
 
     def valid_configs(self, configs: np.ndarray, com) -> np.ndarray:

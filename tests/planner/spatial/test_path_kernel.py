@@ -3,7 +3,8 @@ The shortcutting against planner.spatial.smooth.shortcut_reference, on spatial-h
 joint path from the start (60 resampled points, 5 sweeps), the goal at its end within loose and tight
 tolerances (each of the position, angle and tilt limits rejecting moves), a fine resolution, and
 checkers at growing margins (the path's own limit, just past it, and one that rejects every move):
-the same moves and the same points to the last bit; the same on a real plan's path (spatial-handle,
+the same moves and the same points to the last bit, with the segments of the rest a move turns skipped
+once checked (while they turn less than they allow); the same on a real plan's path (spatial-handle,
 where moves are also rejected for collisions).  The dense check against SpatialContext.valid_path
 on stretches of the path, with and without their first point, and on a segment whose collision
 lies between every eighth of its 64 subdivisions (a small sphere placed there).  A NaN path (found before any
@@ -62,6 +63,8 @@ def test_the_compiled_shortcut_makes_the_reference_moves(ctx, kinked, name, extr
     slow, slow_moves = shortcut_reference(at, kinked, limits)
     assert fast_moves == slow_moves
     np.testing.assert_array_equal(fast, slow)
+    if fast_moves > 10:              # the turned rests' segments checked before are skipped
+        assert at.path_kernel(at.smoothing_checker).last_shortcut.skipped > 0
 
 
 def test_the_hinge_cases_keep_every_move_or_reject_some_for_each_limit_or_all(ctx, kinked):
@@ -104,6 +107,8 @@ def test_a_plans_shortcut_makes_the_reference_moves(handle_plan):
     assert counting.failed > 0 and 0 < slow_moves
     assert fast_moves == slow_moves
     np.testing.assert_array_equal(fast, slow)
+    counts = ctx.path_kernel(ctx.smoothing_checker).last_shortcut
+    assert counts.moves == fast_moves and counts.skipped > counts.kept > 0    # turned rests checked once
 
 
 def test_a_nan_path_and_a_wrong_shape_are_refused(ctx, kinked):
@@ -186,3 +191,35 @@ def test_a_collision_between_coarse_samples_is_found_at_64_subdivisions(ctx, kin
     assert not ctx.valid_path(part, between)
     assert not ctx.path_kernel(between).valid_path(part)
     assert not ctx.path_kernel(between).valid_path(part, skip_first=True)
+
+
+@pytest.mark.parametrize("fraction", [1 / 3, 0.6])
+def test_a_rest_turned_into_an_obstacle_is_checked_again(ctx, kinked, fraction):
+    """A small sphere where the moves' turns carry the path's last tip (that fraction of the way
+    from where it starts to where the unobstructed shortcut leaves it: its joints stay, its
+    attitude turns): the reference rejects the moves that would turn the rest into it, and the
+    compiled shortcut, which skips a segment checked before only while it has turned by less than
+    it allows, makes the same moves."""
+    from planner.scenario_spatial import SphereObstacle
+    from planner.validity.spatial import SpatialChecker
+    from planner.validity.spatial_compiled import CompiledSpatialChecker
+
+    at, limits = _case(ctx, kinked, "loose", 0.0)
+    free, free_moves = shortcut_reference(at, kinked, limits)
+    tip = at.model.fn["tip_pose"]
+    start = np.asarray(tip(at.attitudes(kinked)[-1], kinked[-1], at.com))[:3].ravel()
+    end = np.asarray(tip(at.attitudes(free)[-1], free[-1], at.com))[:3].ravel()
+    way = end - start
+    radius, link = 0.005, at.smoothing_checker.reference.radius[-1]
+    center = start + fraction * way + way / np.linalg.norm(way) * (radius + link + at.smoothing_checker.margin)
+    sc = at.scenario
+    obstacles = (*sc.obstacles, SphereObstacle(center=tuple(center), radius=radius))
+    blocked = dataclasses.replace(at, smoothing_checker=CompiledSpatialChecker(
+        at.model, SpatialChecker(sc.robot, obstacles, at.smoothing_checker.margin, at.allowed)))
+    assert blocked.valid_path(blocked.configs(kinked), blocked.smoothing_checker)
+    slow, slow_moves = shortcut_reference(blocked, kinked, limits)
+    fast, fast_moves = _shortcut(blocked, kinked, limits)
+    assert slow_moves < free_moves                                  # the sphere turned moves away
+    assert fast_moves == slow_moves
+    np.testing.assert_array_equal(fast, slow)
+    assert blocked.path_kernel(blocked.smoothing_checker).last_shortcut.skipped > 0

@@ -144,3 +144,58 @@ def test_wrong_shapes_are_refused(panda):
         with pytest.raises(ValueError, match=f"{4 + robot.n} numbers each"):
             method(rows[:, :-1], com)
     assert compiled.valid_configs(rows.reshape(3, 1, -1), com).shape == (3,)      # leading axes are rows
+
+
+def _turned(e: np.ndarray, axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Attitudes e (N, 4) turned on the left by the rotations of ``angles`` about unit ``axes``."""
+    turn = Rotation.from_rotvec(axes * angles[:, None]).as_quat()
+    t = np.column_stack([turn[:, 3], turn[:, :3]])
+    w = t[:, 0] * e[:, 0] - np.sum(t[:, 1:] * e[:, 1:], axis=1)
+    v = t[:, :1] * e[:, 1:] + e[:, :1] * t[:, 1:] + np.cross(t[:, 1:], e[:, 1:])
+    out = np.column_stack([w, v])
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_configuration_turned_about_the_com_within_its_allowance_stays_valid(panda, seed):
+    """turn_allowances: valid configurations among obstacle boxes and spheres (a margin, the links'
+    pairs checked), each turned about the system CoM by its allowance about 24 random axes, stay
+    valid; turned by three times the allowance, some do not (the allowance is not vacuous); an
+    invalid or not finite configuration allows nothing.  The turned configuration's points are the
+    old ones rotated about the CoM (the property the allowance rests on)."""
+    robot, sm = panda
+    rng = np.random.default_rng(seed + 20)
+    n, count = robot.n, 3000
+    com = sm.system_com(np.array([1.0, 0, 0, 0]), np.zeros(n))
+    allowed = allowed_collisions(robot, lambda q: sm.fn["joint_positions"].batch(
+        np.tile([1.0, 0, 0, 0], (len(q), 1)), q, com), samples=500)
+    lo = np.array([link.joint_limits[0] for link in robot.links])
+    hi = np.array([link.joint_limits[1] for link in robot.links])
+    q = rng.uniform(lo, hi, (count, n))
+    tilt = Rotation.from_rotvec(rng.normal(size=(count, 3)) * 0.3).as_quat()
+    e = np.column_stack([tilt[:, 3], tilt[:, :3]])
+    compiled = CompiledSpatialChecker(sm.model, SpatialChecker(robot, _obstacles(rng), 0.02, allowed))
+    cfg = np.column_stack([e, q])
+    valid = compiled.valid_configs(cfg, com)
+    allow = compiled.turn_allowances(cfg[valid], com)
+    assert (allow > 0).mean() > 0.5 and (allow[allow > 0] < 0.05).sum() > 20   # close calls among them
+    keep = cfg[valid][allow > 0]
+    allow = allow[allow > 0]
+    reps = 24
+    axes = rng.normal(size=(len(keep) * reps, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    rows = np.repeat(keep, reps, axis=0)
+    turned = np.column_stack([_turned(rows[:, :4], axes, np.repeat(allow, reps)), rows[:, 4:]])
+    assert compiled.valid_configs(turned, com).all()
+    further = np.column_stack([_turned(rows[:, :4], axes, 3 * np.repeat(allow, reps)), rows[:, 4:]])
+    assert not compiled.valid_configs(further, com).all()
+    points = sm.fn["joint_positions"].batch(rows[:8, :4], rows[:8, 4:], com)
+    moved = sm.fn["joint_positions"].batch(turned[:8, :4], turned[:8, 4:], com)
+    rotations = Rotation.from_rotvec(axes[:8] * np.repeat(allow, reps)[:8, None])
+    for k in range(8):
+        np.testing.assert_allclose(moved[k], rotations[k].apply(points[k] - com) + com, atol=1e-12)
+    invalid = cfg[~valid][:50]
+    assert (compiled.turn_allowances(invalid, com) == -1).all()
+    bad = keep[:2].copy()
+    bad[1, 6] = np.nan
+    assert compiled.turn_allowances(bad, com)[1] == -1
