@@ -372,9 +372,11 @@ static double turn_for(double gap, double reach) {
 /* For each of n valid configurations cfg[i] = (ε (4), q (NJ)), the arguments of valid_spatial:
    out[i] = an angle (rad) by which it may turn about the CoM and stay valid, with every distance
    it moves still SR_APART beyond its test's limit (the verdicts then cannot differ, whatever the
-   rounding), or -1 if none is certain: a distance that stays is within SR_APART of its limit,
-   no axis of an obstacle box separates a satellite box from it by more than SR_APART, or a
-   number is not finite. */
+   rounding); +inf if nothing it moves is tested; -1 if none is certain: a distance that stays is
+   within SR_APART of its limit, no face normal of a satellite box or an obstacle box separates
+   the two by more than SR_APART (edge axes are not tried), or a distance is NaN.  Joint limits
+   are not looked at (a turn leaves the joints): for a configuration outside them the angle says
+   nothing. */
 SR_EXPORT int SR_FN(turn_allowance_spatial)(casadi_int n, const double* cfg, const double* com, const double* radius,
                                             const double* boxes, casadi_int n_box, const double* spheres,
                                             casadi_int n_sph, const double* sat_boxes, casadi_int n_sat,

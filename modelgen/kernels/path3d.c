@@ -179,10 +179,12 @@ static int s3_valid_path(const s3_checker* C, const double* e, long long es, con
    by the rotation between its attitude now and then; if no such angle exceeds the allowance,
    every test keeps its verdict and the segment is skipped.
    The configurations checked are the others, in the same order, so the first invalid one, and
-   the answer, are those of s3_valid_path. */
+   the answer, are those of s3_valid_path (a segment checked again also has its start checked as
+   it is before it is kept, which decides nothing; a generated function failing inside a skipped
+   segment, which they do not, would go unnoticed). */
 
 /* The angle of the rotation between unit quaternions s and c (4 asin(|s - c| / 2), c on s's
-   hemisphere: accurate for small angles), rounded up. */
+   hemisphere: exact at any angle, and accurate for small ones), rounded up. */
 static double s3_turn_angle(const double* s, const double* c) {
   double dot = 0.0, d2 = 0.0, sign;
   int k;

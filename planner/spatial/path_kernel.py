@@ -78,7 +78,7 @@ class SpatialPathKernel:
         self._valid.argtypes, self._valid.restype = [_p, _ll, _p, _ll], ctypes.c_int
         self._shortcut = lib[f"{prefix}_shortcut_spatial"]
         self._shortcut.argtypes, self._shortcut.restype = [_p, _p, _p, _ll] + [_p] * 7, ctypes.c_int
-        self.last_shortcut: ShortcutCounts | None = None
+        self.last_shortcut: ShortcutCounts | None = None     # of this kernel's last shortcut (diagnostics)
 
     def valid_path(self, configs: np.ndarray, skip_first: bool = False) -> bool:
         """:meth:`SpatialContext.valid_path` of the rows (ε, q) (K, 4 + n), or of every dense

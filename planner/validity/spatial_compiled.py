@@ -78,8 +78,9 @@ class CompiledSpatialChecker:
     def turn_allowances(self, configs: np.ndarray, com) -> np.ndarray:
         """(N,) for each valid configuration (ε, q): an angle (rad) by which it may turn about the
         system CoM ``com`` ((T ⊗ ε, q), T of at most that angle) and stay valid, every distance it
-        moves still 1e-9 m beyond its test's limit; -1 where none is certain (the shortcut's turned
-        rest, ``modelgen/kernels/collision3d.c``)."""
+        moves still 1e-9 m beyond its test's limit; +inf if nothing that moves is tested; -1 where
+        none is certain (the shortcut's turned rest, ``modelgen/kernels/collision3d.c``).  Joint
+        limits are not looked at: a turn leaves the joints."""
         cfg, com = self._arguments(configs, com)
         out = np.empty(len(cfg))
         if len(cfg) and self._allowance(len(cfg), addr(cfg), addr(com), addr(self._radius), addr(self._boxes),

@@ -160,8 +160,9 @@ def _turned(e: np.ndarray, axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
 def test_a_configuration_turned_about_the_com_within_its_allowance_stays_valid(panda, seed):
     """turn_allowances: valid configurations among obstacle boxes and spheres (a margin, the links'
     pairs checked), each turned about the system CoM by its allowance about 24 random axes, stay
-    valid; turned by three times the allowance, some do not (the allowance is not vacuous); an
-    invalid or not finite configuration allows nothing.  The turned configuration's points are the
+    valid; turned by three times the allowance, some do not (the allowance is not vacuous); a
+    configuration in collision, or not finite, allows nothing (joint limits are not looked at: a
+    turn leaves the joints).  The turned configuration's points are the
     old ones rotated about the CoM (the property the allowance rests on)."""
     robot, sm = panda
     rng = np.random.default_rng(seed + 20)
