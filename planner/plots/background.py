@@ -21,6 +21,7 @@ that forked it ends, so neither draws on for a command that is gone.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib
 import multiprocessing
@@ -62,10 +63,8 @@ def _serve(conn, command_end, command: int, module: str) -> None:
         figures, failure = None, _failure(exc)
     frames = {}
     if figures is not None:
-        try:
+        with contextlib.suppress(Exception):          # a head start only: the figures are drawn from scratch
             frames = _prepared_frames(figures, conn)
-        except Exception:                             # noqa: BLE001 - a head start only: drawn from scratch
-            frames = {}
     try:
         job = conn.recv()
     except EOFError:                                  # the command ended
