@@ -36,8 +36,8 @@ static double n3_cos(const double* a, const double* x) {
   double prod[4], c;
   int k;
   for (k = 0; k < 4; ++k) prod[k] = a[k] * x[k];
-  c = fabs(pp_sum(prod, 4, 1));
-  return c < 0.0 ? 0.0 : (c > 1.0 ? 1.0 : c);
+  c = fabs(pp_sum(prod, 4, 1));                 /* not below 0: the clip's lower side is a no-op */
+  return c > 1.0 ? 1.0 : c;
 }
 
 /* The nodes [0, m) of `nodes` (m x N3_D, row-major) that may be nearest to x: their indices, in

@@ -171,7 +171,8 @@ static int s3_valid_path(const s3_checker* C, const double* e, long long es, con
   return 1;
 }
 
-/* ---- The turned rest: segments checked once ----
+/* ---- The turned rest: segments checked once (the planar shortcut's certificates, postprocess.c's
+   valid_turned, in 3-D) ----
    A move turns the rest of the path about the system CoM (collision3d.c, turn_allowance_spatial).
    A segment of the rest found valid at subdivision m keeps its ends' joints, its configurations'
    attitudes and the least turn they allow.  Checked again at the same m with the same joints (bit
