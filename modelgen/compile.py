@@ -188,9 +188,7 @@ def compile_into(robot, folder: Path, lib: Path) -> Path:
 
 def build_stamp(robot, folder: Path) -> dict:
     sources = [*generated_sources(robot, folder), folder / f"{robot.c_name}.h", folder / "model_config.h",
-               *kernel_sources(robot), KERNELS / "kernels.h", KERNELS / "lane_math.h", KERNELS / "lane_wide.h",
-               KERNELS / "numpy_sum.h", KERNELS / "shortcut_window.h", KERNELS / "dop853.h",
-               KERNELS / "quaternion.h"]
+               *kernel_sources(robot), *sorted(KERNELS.glob("*.h"))]     # every header: a kernel may include any
     native = native_requested()
     return {"sources_sha256": {p.name: _sha256(p) for p in sources if p.exists()}, "cflags": flags(),
             "compiler": COMPILER, "native": native, "requested_flags": requested_flags(),

@@ -28,9 +28,6 @@
 
 #include "model_config.h"
 #include "kernels.h"
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
@@ -38,9 +35,12 @@
 #define SR_C (SR_NJ + 1)            /* configuration (Θ, θ) */
 #define SR_D (2 * SR_C)             /* node (Θ, θ, dΘ, dθ) */
 #define SR_S SR_SUBSTEPS            /* states per edge */
+#define SR_CP (SR_C & ~1)           /* the configuration's coordinates, rounded down to a pair */
 #define SR_MAXSUB 32                /* most interpolations between consecutive edge states */
 #define SR_CHUNK 64                 /* torque-permutation propagations per lanes.c call (a multiple of
                                        its lane groups, which then fall where they would in one call) */
+
+#include "kd_distance.h"
 
 /* Work arrays large enough for every model function the search calls. */
 #define SR_W SR_MAX(SR_MAX(SR_SZ(extend_pvm, W), SR_SZ(propagate, W)), SR_SZ(tip_pose, W))
@@ -49,11 +49,12 @@
 #define SR_RES SR_MAX(SR_MAX(SR_SZ(extend_pvm, RES), SR_SZ(propagate, RES)), SR_MAX(SR_SZ(tip_pose, RES), 2))
 
 /* An inner node or a leaf of a search tree's k-d tree.  A leaf's rows (scaled nodes) are a block
-   of SR_LEAF rows in `points`, of which the first n are used.  An inner node's children are
-   consecutive, right then left, so a search step reads their boxes from one stretch of memory.
-   The boxes are floats rounded outward (sr_box_add): a box's distance then still never exceeds
-   that of a row inside it, and a node takes 96 bytes instead of 176 for the 3-joint arm; the
-   search reads a few of them per level. */
+   of SR_LEAF rows in `points`, of which the first n are used, stored coordinate by coordinate
+   (kd_distance.h measures several at once).  An inner node's children are consecutive, right
+   then left, so a search step reads their boxes from one stretch of memory.  The boxes are floats
+   rounded outward (sr_box_add): a box's distance then still never exceeds that of a row inside
+   it, and a node takes 96 bytes instead of 176 for the 3-joint arm; the search reads a few of
+   them per level. */
 struct sr_kd_node {
   long long right;                  /* children right and right + 1 (left); -1 for a leaf */
   long long block;                  /* a leaf's block */
@@ -71,7 +72,7 @@ typedef struct {                    /* mirrored by planner/search/kernel.py (siz
   double* torques;                  /* capacity x NJ */
   double* scaled;                   /* capacity x D: nodes scaled by sqrt(zeta), the metric Euclidean */
   long long* order;                 /* capacity: scratch for a rebuild */
-  double* points;                   /* block_capacity x SR_LEAF x D: the leaves' rows */
+  double* points;                   /* block_capacity x D x SR_LEAF: the leaves' rows, by coordinate */
   long long* perm;                  /* block_capacity x SR_LEAF: node index of each row */
   long long block_capacity;         /* at least capacity / 8 + 2 (see SR_BUILD_LEAF) */
   struct sr_kd_node* kd;            /* kd_capacity entries */
@@ -149,15 +150,13 @@ typedef struct {
 #define SR_LEAF 32
 #define SR_BUILD_LEAF 16
 #define SR_FIRST_REBUILD 64
-
-/* 1 if the distances were compiled for SSE2 registers, 0 if in plain C (the same sums). */
-SR_EXPORT int SR_FN(search_uses_sse2)(void) {
-#if defined(__SSE2__)
-  return 1;
-#else
-  return 0;
+#if SR_LEAF % SR_ROWS != 0
+#error "a leaf's block must hold whole groups of the rows measured at once (SR_ROWS, kd_distance.h)"
 #endif
-}
+
+/* The rows a leaf's distances take at once (kd_distance.h): 4 compiled for AVX, 2 for SSE2, 1 in
+   plain C (the same sums). */
+SR_EXPORT int SR_FN(search_row_lanes)(void) { return SR_ROWS; }
 
 /* The k-d tree arrays a search tree of `capacity` nodes needs (planner/search/kernel.py
    allocates them): leaf blocks, rows per block, k-d nodes (inner nodes and leaves) and their size. */
@@ -223,10 +222,12 @@ static long long sr_new_leaf(sr_search_tree* t) {
   return t->kd_used++;
 }
 
+/* A row into the leaf's block, coordinate by coordinate (kd_distance.h measures the rows so). */
 static void sr_leaf_append(sr_search_tree* t, struct sr_kd_node* leaf, long long node, const double* x) {
-  long long row = leaf->block * SR_LEAF + leaf->n++;
-  memcpy(t->points + row * SR_D, x, sizeof(double) * SR_D);
-  t->perm[row] = node;
+  double* block = t->points + leaf->block * (SR_LEAF * SR_D);
+  int k, r = leaf->n++;
+  for (k = 0; k < SR_D; ++k) block[k * SR_LEAF + r] = x[k];
+  t->perm[leaf->block * SR_LEAF + r] = node;
   sr_box_add(leaf, x);
 }
 
@@ -329,98 +330,21 @@ static void sr_kd_insert(sr_search_tree* t, long long i) {
   sr_kd_fill(t, id, idx, SR_LEAF + 1, SR_LEAF / 2 + 1);
 }
 
-static void sr_consider(long long node, double d2, long long* best, double* best_d2) {
-  if (d2 < *best_d2 || (d2 == *best_d2 && node < *best)) { *best_d2 = d2; *best = node; }
-}
-
-/* ---- squared distances ----
-   Every one is summed in the same order: two lanes (the even and the odd coordinates), each in
-   sequence, then the two lanes.  A box's distance then never exceeds that of a row inside it,
-   rounding included (every rounded difference, square and sum is monotone, and the float bounds
-   lie outside the rows), so pruning by it is exact.  With SSE2 the lanes are those of a register,
-   and a box needs no branches (they would be mispredicted half the time); without, the same sums
-   in plain C. */
-#define SR_CP (SR_C & ~1)           /* the configuration's coordinates, rounded down to a pair */
-
-#if defined(__SSE2__)
-typedef __m128d sr_lanes;
-static sr_lanes sr_lanes_zero(void) { return _mm_setzero_pd(); }
-static double sr_lanes_total(sr_lanes v) { return _mm_cvtsd_f64(_mm_add_sd(v, _mm_unpackhi_pd(v, v))); }
-/* acc + (a - b)^2 over coordinates k, k + 1 */
-static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int k) {
-  __m128d e = _mm_sub_pd(_mm_loadu_pd(a + k), _mm_loadu_pd(b + k));
-  return _mm_add_pd(acc, _mm_mul_pd(e, e));
-}
-/* Two floats as two doubles (exactly). */
-static __m128d sr_load_floats(const float* f) {
-  return _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64((const __m128i*)f)));
-}
-/* acc + (x's distance to [lo, hi])^2 over coordinates k, k + 1 */
-static sr_lanes sr_add_gap2(sr_lanes acc, const float* lo, const float* hi, const double* x, int k) {
-  __m128d xv = _mm_loadu_pd(x + k);
-  __m128d below = _mm_sub_pd(sr_load_floats(lo + k), xv), above = _mm_sub_pd(xv, sr_load_floats(hi + k));
-  __m128d e = _mm_max_pd(_mm_max_pd(below, above), _mm_setzero_pd());
-  return _mm_add_pd(acc, _mm_mul_pd(e, e));
-}
-#else
-typedef struct { double v[2]; } sr_lanes;
-static sr_lanes sr_lanes_zero(void) { sr_lanes z = {{0.0, 0.0}}; return z; }
-static double sr_lanes_total(sr_lanes v) { return v.v[0] + v.v[1]; }
-static sr_lanes sr_add_diff2(sr_lanes acc, const double* a, const double* b, int k) {
-  int j;
-  for (j = 0; j < 2; ++j) acc.v[j] += (a[k + j] - b[k + j]) * (a[k + j] - b[k + j]);
-  return acc;
-}
-static sr_lanes sr_add_gap2(sr_lanes acc, const float* lo, const float* hi, const double* x, int k) {
-  int j;
-  for (j = 0; j < 2; ++j) {
-    double l = lo[k + j], h = hi[k + j];
-    double e = x[k + j] < l ? l - x[k + j] : (x[k + j] > h ? x[k + j] - h : 0.0);
-    acc.v[j] += e * e;
-  }
-  return acc;
-}
-#endif
-
-/* The lanes of (a - b)^2 over coordinates [k0, k1), added to acc. */
-static sr_lanes sr_add_dist2(sr_lanes acc, const double* a, const double* b, int k0, int k1) {
-  int k;
-  for (k = k0; k < k1; k += 2) acc = sr_add_diff2(acc, a, b, k);
-  return acc;
-}
-
-static double sr_dist2(const double* a, const double* b) {
-  return sr_lanes_total(sr_add_dist2(sr_lanes_zero(), a, b, 0, SR_D));
-}
-
-/* Squared distance from x to the node's box, 0 inside: no row of the node can be closer. */
-static double sr_box_dist2(const struct sr_kd_node* n, const double* x) {
-  sr_lanes acc = sr_lanes_zero();
-  int k;
-  for (k = 0; k < SR_D; k += 2) acc = sr_add_gap2(acc, n->box_lo, n->box_hi, x, k);
-  return sr_lanes_total(acc);
-}
-
 /* Depth first, the nearer child (by its bounding box) first; a node is skipped if its box is
    farther than the best so far, box_d2 being its distance (ties are searched: the lower node
    index wins them). */
 static void sr_kd_search(const sr_search_tree* t, long long id, double box_d2, const double* x,
                          long long* best, double* best_d2) {
-  const struct sr_kd_node* n = t->kd + id;
-  long long i;
+  const struct sr_kd_node *n = t->kd + id, *right;
   double dl, dr;
   if (box_d2 > *best_d2) return;
   if (n->right < 0) {
-    for (i = n->block * SR_LEAF; i < n->block * SR_LEAF + n->n; ++i) {
-      const double* p = t->points + i * SR_D;
-      sr_lanes acc = sr_add_dist2(sr_lanes_zero(), p, x, 0, SR_CP);
-      if (sr_lanes_total(acc) > *best_d2) continue;  /* the configuration part alone is too far */
-      sr_consider(t->perm[i], sr_lanes_total(sr_add_dist2(acc, p, x, SR_CP, SR_D)), best, best_d2);
-    }
+    sr_scan_rows(t->points + n->block * (SR_LEAF * SR_D), SR_LEAF, n->n, x, t->perm + n->block * SR_LEAF,
+                 best, best_d2);
     return;
   }
-  dl = sr_box_dist2(t->kd + n->right + 1, x);
-  dr = sr_box_dist2(t->kd + n->right, x);
+  right = t->kd + n->right;
+  sr_box_dist2_both(right[1].box_lo, right[1].box_hi, right->box_lo, right->box_hi, x, &dl, &dr);
   if (dl <= dr) {
     sr_kd_search(t, n->right + 1, dl, x, best, best_d2);
     sr_kd_search(t, n->right, dr, x, best, best_d2);
@@ -440,7 +364,10 @@ static long long sr_nearest(const sr_search_tree* t, const double* scale, const 
   int k;
   for (k = 0; k < SR_D; ++k) xs[k] = x[k] * scale[k];
   d2 = best >= 0 ? sr_dist2(t->scaled + best * SR_D, xs) : bound * bound;
-  if (t->root >= 0) sr_kd_search(t, t->root, sr_box_dist2(t->kd + t->root, xs), xs, &best, &d2);
+  if (t->root >= 0) {
+    const struct sr_kd_node* root = t->kd + t->root;
+    sr_kd_search(t, t->root, sr_box_dist2(root->box_lo, root->box_hi, xs), xs, &best, &d2);
+  }
   *dist = sqrt(d2);
   return best;
 }

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
+import os
 import subprocess
 from pathlib import Path
 from types import SimpleNamespace
@@ -79,10 +80,9 @@ def test_compile_into_builds_each_unit_at_its_level_and_stamps_the_sources(units
     stamp = json.loads((lib.parent / "stamp.json").read_text())
     assert stamp["compiler"] == "cc" and stamp["cflags"] == mc.flags()
     want = {name: sha(units / name) for name in ("x.c", "x_verify.c", "x_other.c", "x.h")}
-    assert stamp["sources_sha256"] == want | {name: sha(mc.KERNELS / name) for name in ("kernels.h", "lane_math.h",
-                                                                                     "lane_wide.h", "numpy_sum.h",
-                                                                                     "shortcut_window.h", "dop853.h",
-                                                                                     "quaternion.h")}
+    headers = [f for f in os.listdir(mc.KERNELS) if f.endswith(".h")]
+    assert "kd_distance.h" in headers and "quaternion.h" in headers
+    assert stamp["sources_sha256"] == want | {name: sha(mc.KERNELS / name) for name in headers}
     # Nothing else is left in build/: the objects' temporary folder and the stamp's temporary are gone.
     assert sorted(p.name for p in lib.parent.iterdir()) == ["libx.so", "stamp.json"]
 

@@ -280,27 +280,33 @@ def test_the_block_size_does_not_change_the_search():
     _same_trees(*runs)
 
 
-@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="SSE2 is x86-64's")
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="SSE2 and AVX are x86-64's")
 @pytest.mark.slow
-def test_plain_c_distances_grow_the_same_trees(tmp_path, monkeypatch):
-    """The k-d tree's distances in SSE2 registers and in plain C are the same sums, bit for bit."""
+def test_the_distances_in_avx_sse2_and_plain_c_grow_the_same_trees(tmp_path, monkeypatch):
+    """The k-d tree's distances with a leaf's rows four at a time (AVX), two (SSE2) and one (plain
+    C) are the same sums, bit for bit."""
     import modelgen.build as build
     import modelgen.compile as compile_
 
     sc, model, checker, com, peps = _setup("scenario_b")
-    plain_dir = tmp_path / model.robot.name
-    src = build.model_dir(model.robot)
-    plain_dir.mkdir()
-    for f in src.iterdir():
-        if f.is_file():
-            shutil.copy2(f, plain_dir / f.name)
-    monkeypatch.setattr(compile_, "CFLAGS", (*compile_.CFLAGS, "-U__SSE2__"))
-    plain = load_model(sc.robot.path, tmp_path, log=lambda msg: None)
-    uses_sse2 = lambda m: getattr(m.lib, f"{m.robot.c_name}_search_uses_sse2")()
-    assert uses_sse2(model) == 1 and uses_sse2(plain) == 0
+    row_lanes = lambda m: getattr(m.lib, f"{m.robot.c_name}_search_row_lanes")()
+    if row_lanes(model) != 4:
+        pytest.skip("the model's library was not compiled for AVX (a portable build or a CPU without it)")
+    builds, flags = [model], compile_.CFLAGS
+    for undefined in (("-U__AVX__",), ("-U__AVX__", "-U__SSE2__")):
+        folder = tmp_path / "-".join(undefined).replace("_", "")
+        copy = folder / model.robot.name
+        copy.mkdir(parents=True)
+        for f in build.model_dir(model.robot).iterdir():
+            if f.is_file():
+                shutil.copy2(f, copy / f.name)
+        monkeypatch.setattr(compile_, "CFLAGS", (*flags, *undefined))
+        builds.append(load_model(sc.robot.path, folder, log=lambda msg: None))
+    assert [row_lanes(m) for m in builds] == [4, 2, 1]
     runs = [grow_birrt(m, sc, CompiledChecker(m, checker.reference), com, peps, np.random.default_rng(8),
-                       iterations=1500) for m in (model, plain)]
-    _same_trees(*runs)
+                       iterations=1500) for m in builds]
+    _same_trees(runs[0], runs[1])
+    _same_trees(runs[0], runs[2])
 
 
 def test_nearest_within_finds_the_nearest_node_inside_the_bound():
