@@ -43,6 +43,7 @@ from .settings import (
     REFINE_KINDS,
     RK4_SUBSTEPS,
     SEPARATION_PREFIX,
+    SPATIAL_SETTINGS,
 )
 from .spatial_spec import SpatialRobot
 from .spec import Robot, load_robot, parameter_changes
@@ -92,8 +93,7 @@ def _spatial_key(robot) -> dict:
     """Spatial robots: their kind and the spatial generator's own settings (nothing for planar ones)."""
     if robot.kind != "spatial":
         return {}
-    from .spatial import SETTINGS
-    return {"kind": "spatial", "spatial_settings": dict(SETTINGS)}
+    return {"kind": "spatial", "spatial_settings": dict(SPATIAL_SETTINGS)}
 
 
 def user_cache_root() -> Path:

@@ -90,4 +90,9 @@ WIDE_DROP = ("-mno-avx512f",)
 # propagate_lanes runs the generated propagate torque by torque.
 LANE_MAX_JOINTS = 6
 RK4_SUBSTEPS = 4    # RK4 substeps per propagation; the states after each are returned
+# The spatial generator's own settings (modelgen/spatial.py, spatial_math.py), here so that the
+# cache key (modelgen/build.py) reads them without importing CasADi.
+ATTITUDE_STEPS = 16     # RK4 steps of attitude_increment along one joint segment (error ~2e-8 for a 45 deg turn)
+SNAP_BELOW = 1e-14      # constant matrix entries of the derivation below this are set to 0
+SPATIAL_SETTINGS = {"attitude_steps": ATTITUDE_STEPS, "snap_below": SNAP_BELOW}   # part of the cache key
 GAUSS_POINTS = 5    # Gauss-Legendre points of the satellite-angle line integral per segment

@@ -69,10 +69,9 @@ from __future__ import annotations
 import casadi as ca
 
 from .nlp_blocks import generated_spatial_refine_functions
-from .settings import RK4_SUBSTEPS, SPATIAL_REFINE_KINDS
+from .settings import ATTITUDE_STEPS, RK4_SUBSTEPS, SPATIAL_REFINE_KINDS, SPATIAL_SETTINGS
 from .spatial_chain import Chain
 from .spatial_math import (
-    SNAP_BELOW,
     cholesky_solve,
     composite_matrix,
     cross,
@@ -89,8 +88,7 @@ from .spatial_spec import SpatialRobot
 __all__ = ["FUNCTION_DOCS", "ATTITUDE_STEPS", "SETTINGS", "build_spatial_functions", "full_forward_dynamics_function",
            "NOT_SERIALIZED", "node_size"]
 
-ATTITUDE_STEPS = 16     # RK4 steps of attitude_increment along one joint segment (error ~2e-8 for a 45 deg turn)
-SETTINGS = {"attitude_steps": ATTITUDE_STEPS, "snap_below": SNAP_BELOW}   # part of the cache key
+SETTINGS = SPATIAL_SETTINGS     # part of the cache key
 # MX graphs the planner's C calls, and the refinement's compiled block (derived again from
 # sat_rate_map where the planner needs it symbolically).
 NOT_SERIALIZED = ("propagate", "extend_pvm", "attitude_increment", *SPATIAL_REFINE_KINDS)

@@ -7,8 +7,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-SNAP_BELOW = 1e-14
-"""Constant matrix entries below this are set to 0 (part of the spatial cache key)."""
+from .settings import SNAP_BELOW  # constant matrix entries below it are set to 0 (part of the spatial cache key)
 
 __all__ = ["SNAP_BELOW", "snap", "dm", "cross", "skew", "axis_rotation", "quat_matrix", "quat_mul", "quat_conj",
            "matrix_quat", "sym_inv3", "cholesky_solve", "parallel_axis", "inertia_times", "motion_cross", "force_cross",

@@ -79,3 +79,43 @@ SR_EXPORT long long SR_FN(nearest_candidates_spatial)(const double* nodes, long 
   }
   return count;
 }
+
+/* The tree connection's close cross-tree pairs (planner/spatial/connect.py): for each of the m2
+   rows of `queries`, the nearest of the m1 rows of `rows` (both m x N3_D, row-major: nodes
+   embedded so that the Euclidean distance approximates Eq. 21) at a distance below `bound`,
+   ties to the lower index; index[i] receives it (-1 if none) and dist[i] its distance (INFINITY
+   if none).  A distance is the square root of the squared differences summed as SciPy's cKDTree
+   sums them (which the connection used before; the same doubles): four running sums over the
+   coordinates in blocks of four, added in order, then the remaining coordinates one by one.
+
+   `order` lists the rows sorted by their coordinate `axis`, and keys[r] is that coordinate of
+   row order[r]: a row is closer than bound only if that one coordinate is, so each query reads
+   only the run of keys within bound of its own (widened by a relative 1e-9, far beyond the
+   rounding of a difference and a square root).  A row with a NaN is never a query's nearest. */
+SR_EXPORT void SR_FN(close_pairs_spatial)(const double* rows, long long m1, const double* queries, long long m2,
+                                          long long axis, const long long* order, const double* keys, double bound,
+                                          long long* index, double* dist) {
+  const double reach = bound * (1.0 + N3_MARGIN), limit = reach * reach;
+  long long i;
+  for (i = 0; i < m2; ++i) {
+    const double* x = queries + i * N3_D;
+    long long lo = 0, hi = m1, r, best = -1;
+    double best_s = limit;
+    while (lo < hi) {                           /* the first key not below x's coordinate less reach */
+      long long mid = lo + (hi - lo) / 2;
+      if (keys[mid] < x[axis] - reach) lo = mid + 1; else hi = mid;
+    }
+    for (r = lo; r < m1 && keys[r] <= x[axis] + reach; ++r) {
+      const double* a = rows + order[r] * N3_D;
+      double lane[4] = {0.0, 0.0, 0.0, 0.0}, s;
+      int k, j;
+      for (k = 0; k + 3 < N3_D; k += 4)
+        for (j = 0; j < 4; ++j) lane[j] += (a[k + j] - x[k + j]) * (a[k + j] - x[k + j]);
+      s = lane[0] + lane[1] + lane[2] + lane[3];
+      for (; k < N3_D; ++k) s += (a[k] - x[k]) * (a[k] - x[k]);
+      if (s < best_s || (s == best_s && order[r] < best)) { best_s = s; best = order[r]; }
+    }
+    dist[i] = best >= 0 && sqrt(best_s) < bound ? sqrt(best_s) : INFINITY;
+    index[i] = dist[i] < INFINITY ? best : -1;
+  }
+}

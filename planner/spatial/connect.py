@@ -15,6 +15,7 @@ import numpy as np
 
 from ..path.connect import candidate_bound, candidate_pairs
 from .context import SpatialContext, SpatialTipErrors
+from .nearest import close_pairs
 from .search import SpatialSearchResult
 
 __all__ = ["SpatialPath", "connected_path", "choose_connection", "CONNECTION_CANDIDATES"]
@@ -54,11 +55,10 @@ def _embedding(nodes: np.ndarray) -> np.ndarray:
     return np.column_stack([2.0 * e, nodes[:, 4:]])
 
 
-def _candidate_pairs(result: SpatialSearchResult, count: int) -> list[tuple[int, int, float]]:
-    from scipy.spatial import cKDTree  # here: planner.api imports this module for planar users too
+def _candidate_pairs(model, result: SpatialSearchResult, count: int) -> list[tuple[int, int, float]]:
     t1, t2 = result.trees
-    d, j = cKDTree(_embedding(t1.nodes[:len(t1)])).query(_embedding(t2.nodes[:len(t2)]),
-                                                         distance_upper_bound=candidate_bound(result.distance))
+    d, j = close_pairs(model, _embedding(t1.nodes[:len(t1)]), _embedding(t2.nodes[:len(t2)]),
+                       candidate_bound(result.distance))
     return candidate_pairs(d, j, result.pair, result.distance, count)
 
 
@@ -72,7 +72,7 @@ def choose_connection(ctx: SpatialContext, result: SpatialSearchResult,
                       count: int = CONNECTION_CANDIDATES) -> tuple[SpatialPath, dict]:
     """The delivered connection of up to ``count`` close pairs, and what was examined."""
     scored = []
-    for rank, (a, b, dist) in enumerate(_candidate_pairs(result, count)):
+    for rank, (a, b, dist) in enumerate(_candidate_pairs(ctx.model, result, count)):
         path = connected_path(ctx, result, (a, b))
         err = ctx.tip_errors(path.attitude[-1], path.q[-1])
         scored.append(((*_score(ctx, err), rank), path, a, b, dist))

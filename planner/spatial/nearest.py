@@ -1,4 +1,6 @@
-"""The spatial search's nearest node: the compiled kernel (``modelgen/kernels/nearest3d.c``) bounds
+"""Nearest nodes of spatial trees, by the compiled kernel ``modelgen/kernels/nearest3d.c``.
+
+The search's nearest node: the compiled kernel (``modelgen/kernels/nearest3d.c``) bounds
 Eq. 21 below and above at every node and returns the few nodes that may be the nearest; the metric
 itself (:meth:`planner.spatial.space.SpatialSpace.distance`, NumPy's arccos included) is evaluated
 on those alone.  The node and its distance are the brute force's over the whole tree, to the last
@@ -12,7 +14,7 @@ import numpy as np
 from ..model import array_address as addr
 from .space import SpatialSpace
 
-__all__ = ["SpatialNearest"]
+__all__ = ["SpatialNearest", "close_pairs"]
 
 _ll, _p = ctypes.c_longlong, ctypes.c_void_p
 
@@ -53,3 +55,27 @@ class SpatialNearest:
         d = self.space.from_parts(self._c[:k], self._rest[:k])
         j = int(d.argmin())
         return int(self._cand[j]), float(d[j])
+
+
+def close_pairs(model, rows: np.ndarray, queries: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each query row, the nearest row of ``rows`` closer than ``bound`` (Euclidean, summed as
+    SciPy's cKDTree sums it, see nearest3d.c; ties to the lower index): ``(dist, index)``, ``inf``
+    and -1 where none is.  The rows are tree nodes embedded as the tree connection embeds them
+    (:mod:`planner.spatial.connect`), of the model's node size."""
+    dim = 7 + 2 * model.n
+    rows, queries = (np.ascontiguousarray(a, dtype=np.float64) for a in (rows, queries))
+    for name, a in (("rows", rows), ("queries", queries)):
+        if a.ndim != 2 or a.shape[1] != dim:
+            raise ValueError(f"close_pairs: {name} of {dim} columns expected, got shape {a.shape}")
+    dist, index = np.full(len(queries), np.inf), np.full(len(queries), -1, dtype=np.int64)
+    if not len(rows) or not len(queries):
+        return dist, index
+    # The coordinate that spreads widest keeps each query's run of rows short.
+    axis = int(np.argmax(rows.max(axis=0) - rows.min(axis=0)))
+    order = np.argsort(rows[:, axis], kind="stable")
+    keys = np.ascontiguousarray(rows[order, axis])
+    fn = model.lib[f"{model.robot.c_name}_close_pairs_spatial"]
+    fn.argtypes, fn.restype = [_p, _ll, _p, _ll, _ll, _p, _p, ctypes.c_double, _p, _p], None
+    fn(addr(rows), len(rows), addr(queries), len(queries), axis, addr(order), addr(keys), float(bound), addr(index),
+       addr(dist))
+    return dist, index

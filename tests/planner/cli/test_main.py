@@ -163,10 +163,19 @@ ROOT = Path(__file__).resolve().parents[3]
     ("scenario_a", ["--no-refine", "--no-plots"], []),  # a planar plan needs no SciPy (its spline and k-d tree
     ("scenario_c", ["--no-refine", "--no-plots"], []),  # are ours), even with hundreds of PEPs (C has 504)
     ("scenario_a", [], ["casadi"]),                     # the refinement adds CasADi; the plots are drawn by the
-])                                                      # worker: no matplotlib in the command
+                                                        # worker: no matplotlib in the command
+    ("spatial_hinge", ["--no-refine", "--no-plots"], []),   # nor a spatial plan (its close pairs are ours, and
+])                                                          # its model's cache key needs no CasADi)
 def test_a_command_imports_only_what_it_uses(scenario, plan_options, expected, tmp_path):
+    seed = "2"
+    if scenario == "spatial_hinge":
+        # A URDF's first parse imports yourdfpy (and through trimesh SciPy); later ones read the user
+        # cache, which this fills.  Seed 2's spatial path takes seconds to shortcut.
+        from planner.scenario_spatial import load_spatial_scenario
+        load_spatial_scenario(ROOT / "params/scenarios/spatial_hinge.toml")
+        seed = "1"
     command = [] if plan_options is None else [
-        "plan", str(ROOT / f"params/scenarios/{scenario}.toml"), "--iterations", "300", "--seed", "2",
+        "plan", str(ROOT / f"params/scenarios/{scenario}.toml"), "--iterations", "300", "--seed", seed,
         "--out", str(tmp_path / "out"), *plan_options]
     proc = subprocess.run([sys.executable, "-c", _IMPORTED_AFTER.format(heavy=_HEAVY), *command], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)

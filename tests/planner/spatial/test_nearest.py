@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.spatial.nearest import SpatialNearest
+from planner.spatial.nearest import SpatialNearest, close_pairs
 from planner.spatial.space import SpatialSpace
 
 
@@ -127,3 +127,58 @@ def test_bad_arguments_are_refused(ctx, space, nearest):
                          center=space.center, max_tilt=space.max_tilt)
     with pytest.raises(ValueError, match="a model of 7 joints and a space of 3"):
         SpatialNearest(ctx.model, other)
+
+
+def brute_pairs(rows, queries, bound):
+    """The nearest row below the bound of each query, the squared differences summed as the kernel
+    sums them (four running sums over blocks of four coordinates, added in order, then the rest
+    one by one); ties to the lower index."""
+    diff2 = (rows[None, :, :] - queries[:, None, :]) ** 2
+    blocks = diff2.shape[2] // 4 * 4
+    lanes = np.zeros((len(queries), len(rows), 4))
+    for k in range(0, blocks, 4):
+        lanes = lanes + diff2[:, :, k:k + 4]
+    s = lanes[:, :, 0] + lanes[:, :, 1] + lanes[:, :, 2] + lanes[:, :, 3]
+    for k in range(blocks, diff2.shape[2]):
+        s = s + diff2[:, :, k]
+    index = s.argmin(axis=1) if len(rows) else np.zeros(len(queries), dtype=int)
+    dist = np.sqrt(s[np.arange(len(queries)), index]) if len(rows) else np.full(len(queries), np.inf)
+    inside = dist < bound
+    return np.where(inside, dist, np.inf), np.where(inside, index, -1)
+
+
+def test_close_pairs_are_the_brute_forces_and_scipys(ctx, space):
+    """The tree connection's close pairs: the brute force's nodes and distances to the last bit, and
+    SciPy's cKDTree's (which the connection used before): the same rows, at the same distances."""
+    from scipy.spatial import cKDTree
+    rng = np.random.default_rng(11)
+    for trial in range(30):
+        rows = space.sample(rng, int(rng.integers(1, 600)))
+        queries = space.sample(rng, int(rng.integers(1, 200)))
+        near = rng.integers(0, len(rows), len(queries) // 2)
+        queries[::2][:len(near)] = rows[near] + 10 ** rng.uniform(-6, -1) * rng.standard_normal((len(near), space.dim))
+        if trial % 3 == 0:
+            rows = np.concatenate([rows, rows[:5]])       # duplicated rows: the lower index wins
+        bound = 10 ** rng.uniform(-2, 0.5)
+        dist, index = close_pairs(ctx.model, rows, queries, bound)
+        want_d, want_i = brute_pairs(rows, queries, bound)
+        assert np.array_equal(index, want_i) and dist.tobytes() == want_d.tobytes()
+        oracle_d, oracle_i = cKDTree(rows).query(queries, distance_upper_bound=bound)
+        np.testing.assert_allclose(dist, oracle_d, rtol=1e-15)
+        found = np.isfinite(dist)
+        assert np.array_equal(rows[index[found]], rows[oracle_i[found]])   # the same row, or its duplicate
+
+
+def test_close_pairs_of_nothing_and_bad_shapes(ctx, space):
+    rng = np.random.default_rng(12)
+    rows = space.sample(rng, 10)
+    dist, index = close_pairs(ctx.model, rows[:0], rows, 1.0)
+    assert np.all(np.isinf(dist)) and np.all(index == -1)
+    dist, index = close_pairs(ctx.model, rows, rows[:0], 1.0)
+    assert dist.shape == index.shape == (0,)
+    with pytest.raises(ValueError, match="columns"):
+        close_pairs(ctx.model, rows[:, :-1], rows, 1.0)
+    nan = rows.copy()
+    nan[3, 5] = np.nan
+    dist, index = close_pairs(ctx.model, nan, rows, 1e-9)
+    assert index[3] == -1 and np.all(index[[0, 1, 2, 4]] == [0, 1, 2, 4])    # a NaN row is nobody's nearest
