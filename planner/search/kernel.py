@@ -49,6 +49,15 @@ def _structs(dim: int):
     return CTree, CParams, CState
 
 
+def _cache_aligned(shape: tuple[int, int]) -> np.ndarray:
+    """An uninitialised float array whose data starts on a 64-byte cache line (NumPy's start 16
+    bytes into one): a leaf's rows and a k-d node's two children then straddle no more lines than
+    they must."""
+    flat = np.empty(shape[0] * shape[1] + 8)
+    skip = (-flat.ctypes.data % 64) // 8
+    return flat[skip:skip + shape[0] * shape[1]].reshape(shape)
+
+
 class _IndexArrays:
     """The arrays of a k-d tree over the rows of ``nodes`` (C-contiguous, one node per row), as
     the kernel's search_sizes asks for them, and with ``twins`` the table of their distinct rows (a
@@ -66,9 +75,9 @@ class _IndexArrays:
         self.rows_seen = np.full(slots, -1, dtype=np.int64)
         blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
         sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
-        self.points = np.empty((blocks.value * block_rows.value, dim))
+        self.points = _cache_aligned((blocks.value * block_rows.value, dim))
         self.perm = np.empty(blocks.value * block_rows.value, dtype=np.int64)
-        self.kd = np.empty((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
+        self.kd = _cache_aligned((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
         self.fields = dict(nodes=addr(nodes), scaled=addr(self.scaled), order=addr(self.order),
                            points=addr(self.points), perm=addr(self.perm), block_capacity=blocks.value,
                            kd=addr(self.kd), kd_capacity=len(self.kd), first=addr(self.first),
