@@ -49,13 +49,13 @@ def _structs(dim: int):
     return CTree, CParams, CState
 
 
-def _cache_aligned(shape: tuple[int, int]) -> np.ndarray:
-    """An uninitialised float array whose data starts on a 64-byte cache line (NumPy's start 16
-    bytes into one): a leaf's rows and a k-d node's two children then straddle no more lines than
-    they must."""
-    flat = np.empty(shape[0] * shape[1] + 8)
+def _cache_aligned(shape: tuple[int, ...], zeroed: bool = False) -> np.ndarray:
+    """A float array whose data starts on a 64-byte cache line (NumPy's start 16 bytes into one):
+    a leaf's rows and a k-d node's two children then straddle no more lines than they must."""
+    size = int(np.prod(shape))
+    flat = (np.zeros if zeroed else np.empty)(size + 8)
     skip = (-flat.ctypes.data % 64) // 8
-    return flat[skip:skip + shape[0] * shape[1]].reshape(shape)
+    return flat[skip:skip + size].reshape(shape)
 
 
 class _IndexArrays:
@@ -75,7 +75,9 @@ class _IndexArrays:
         self.rows_seen = np.full(slots, -1, dtype=np.int64)
         blocks, block_rows, kd_nodes, kd_bytes = (_ll(), _ll(), _ll(), _ll())
         sizes(cap, *(ctypes.byref(v) for v in (blocks, block_rows, kd_nodes, kd_bytes)))
-        self.points = _cache_aligned((blocks.value * block_rows.value, dim))
+        # A leaf's block holds its rows coordinate by coordinate; the rows beyond a leaf's count are
+        # measured with the others (kd_distance.h) and never considered: zeros, not garbage.
+        self.points = _cache_aligned((blocks.value, dim, block_rows.value), zeroed=True)
         self.perm = np.empty(blocks.value * block_rows.value, dtype=np.int64)
         self.kd = _cache_aligned((kd_nodes.value, -(-kd_bytes.value // 8)))      # struct sr_kd_node
         self.fields = dict(nodes=addr(nodes), scaled=addr(self.scaled), order=addr(self.order),

@@ -280,38 +280,74 @@ def test_the_block_size_does_not_change_the_search():
     _same_trees(*runs)
 
 
-@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="SSE2 and AVX are x86-64's")
-@pytest.mark.slow
-def test_the_distances_in_avx_sse2_and_plain_c_grow_the_same_trees(tmp_path, monkeypatch):
-    """The k-d tree's distances with a leaf's rows four at a time (AVX), two (SSE2) and one (plain
-    C) are the same sums, bit for bit."""
+def kd_order_nearest(nodes, queries, scale, bound):
+    """The brute force of the k-d tree's bounded query, its distances summed in its order (the even
+    coordinates in sequence, the odd ones in sequence, then the two; modelgen/kernels/kd_distance.h):
+    (distances, inf where none is below the bound; indices, len(nodes) where none is)."""
+    e = (nodes * scale)[None, :, :] - (queries * scale)[:, None, :]
+    even, odd = np.zeros(e.shape[:2]), np.zeros(e.shape[:2])
+    for k in range(0, e.shape[2], 2):
+        even, odd = even + e[:, :, k] ** 2, odd + e[:, :, k + 1] ** 2
+    d2 = even + odd
+    j = d2.argmin(axis=1)                          # the first least: ties to the lowest index
+    least = d2[np.arange(len(queries)), j]
+    inside = least < bound * bound
+    return np.where(inside, np.sqrt(least), np.inf), np.where(inside, j, len(nodes))
+
+
+def _build_without(model, robot_path, folder, undefined, monkeypatch):
+    """The model compiled again in ``folder`` with the macros ``undefined`` (-U...) added to the flags."""
     import modelgen.build as build
     import modelgen.compile as compile_
 
-    sc, model, checker, com, peps = _setup("scenario_b")
+    copy = folder / model.robot.name
+    copy.mkdir(parents=True)
+    for f in build.model_dir(model.robot).iterdir():
+        if f.is_file():
+            shutil.copy2(f, copy / f.name)
+    with monkeypatch.context() as patch:
+        patch.setattr(compile_, "CFLAGS", (*compile_.CFLAGS, *undefined))
+        return load_model(robot_path, folder, log=lambda msg: None)
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="SSE2 and AVX are x86-64's")
+@pytest.mark.slow
+def test_the_distances_in_avx_sse2_and_plain_c_are_the_same_sums(tmp_path, monkeypatch):
+    """The k-d tree's distances with a leaf's rows four at a time (AVX), two (SSE2) and one (plain
+    C) are the same sums, bit for bit: the same trees (Scenario B's 3-joint arm), and the brute
+    force's nearest nodes and distances in kd_distance.h's order (also for Scenario C's 4-joint arm,
+    whose configuration ends inside a pair of coordinates)."""
     row_lanes = lambda m: getattr(m.lib, f"{m.robot.c_name}_search_row_lanes")()
+    sc, model, checker, com, peps = _setup("scenario_b")
     if row_lanes(model) != 4:
         pytest.skip("the model's library was not compiled for AVX (a portable build or a CPU without it)")
-    builds, flags = [model], compile_.CFLAGS
-    for undefined in (("-U__AVX__",), ("-U__AVX__", "-U__SSE2__")):
-        folder = tmp_path / "-".join(undefined).replace("_", "")
-        copy = folder / model.robot.name
-        copy.mkdir(parents=True)
-        for f in build.model_dir(model.robot).iterdir():
-            if f.is_file():
-                shutil.copy2(f, copy / f.name)
-        monkeypatch.setattr(compile_, "CFLAGS", (*flags, *undefined))
-        builds.append(load_model(sc.robot.path, folder, log=lambda msg: None))
-    assert [row_lanes(m) for m in builds] == [4, 2, 1]
+    four = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_c.toml").robot.path)
+    variants = (("-U__AVX__",), ("-U__AVX__", "-U__SSE2__"))
+    builds = {m.robot.name: [m] + [_build_without(m, m.robot.path, tmp_path / f"{m.robot.name}-{k}", undefined,
+                                                   monkeypatch) for k, undefined in enumerate(variants)]
+              for m in (model, four)}
+    assert all([row_lanes(m) for m in b] == [4, 2, 1] for b in builds.values())
+    rng = np.random.default_rng(21)
+    for b in builds.values():
+        dim = b[0].node_size
+        for trial in range(6):
+            nodes = rng.normal(size=(int(rng.integers(1, 1500)), dim))
+            queries = rng.normal(size=(200, dim))
+            queries[::2] = nodes[rng.integers(0, len(nodes), 100)] + 1e-3 * rng.normal(size=(100, dim))
+            scale, bound = rng.uniform(0.3, 3.0, dim), (np.inf, 1.0, 0.05)[trial % 3]
+            want_d, want_j = kd_order_nearest(nodes, queries, scale, bound)
+            for m in b:
+                d, j = nearest_within(m, nodes, queries, scale, bound)
+                assert np.array_equal(j, want_j) and d.tobytes() == want_d.tobytes()
     runs = [grow_birrt(m, sc, CompiledChecker(m, checker.reference), com, peps, np.random.default_rng(8),
-                       iterations=1500) for m in builds]
+                       iterations=1500) for m in builds[model.robot.name]]
     _same_trees(runs[0], runs[1])
     _same_trees(runs[0], runs[2])
 
 
 def test_nearest_within_finds_the_nearest_node_inside_the_bound():
     """The k-d tree's bounded nearest-node query (the tree connection's close pairs) against
-    SciPy's cKDTree and against brute force."""
+    SciPy's cKDTree, and against brute force in its own order to the last bit."""
     from scipy.spatial import cKDTree
     model = load_model(load_scenario(ROOT / "params" / "scenarios" / "scenario_a.toml").robot.path)
     rng = np.random.default_rng(5)
@@ -325,6 +361,8 @@ def test_nearest_within_finds_the_nearest_node_inside_the_bound():
         oracle_d, oracle_j = cKDTree(nodes * scale).query(queries * scale, distance_upper_bound=bound)
         np.testing.assert_array_equal(j, oracle_j)
         np.testing.assert_allclose(d, oracle_d, rtol=1e-15)
+        want_d, want_j = kd_order_nearest(nodes, queries, scale, bound)
+        assert np.array_equal(j, want_j) and d.tobytes() == want_d.tobytes()       # the kernel's own sums
         brute = np.linalg.norm((queries[:, None] - nodes[None]) * scale, axis=2)
         inside = brute.min(axis=1) < bound
         np.testing.assert_array_equal(np.isfinite(d), inside)
