@@ -80,42 +80,149 @@ SR_EXPORT long long SR_FN(nearest_candidates_spatial)(const double* nodes, long 
   return count;
 }
 
-/* The tree connection's close cross-tree pairs (planner/spatial/connect.py): for each of the m2
-   rows of `queries`, the nearest of the m1 rows of `rows` (both m x N3_D, row-major: nodes
-   embedded so that the Euclidean distance approximates Eq. 21) at a distance below `bound`,
-   ties to the lower index; index[i] receives it (-1 if none) and dist[i] its distance (INFINITY
-   if none).  A distance is the square root of the squared differences summed as SciPy's cKDTree
-   sums them (which the connection used before; the same doubles): four running sums over the
-   coordinates in blocks of four, added in order, then the remaining coordinates one by one.
+/* ---- the tree connection's close cross-tree pairs (planner/spatial/connect.py) ----
+   For each tree-2 node, the nearest tree-1 node in an embedding of N3_D coordinates in which the
+   Euclidean distance approximates Eq. 21, as SciPy's cKDTree finds it (the connection used it
+   before): a distance is summed as cKDTree sums it, four running sums over the coordinates in
+   blocks of four, added in order, then the remaining coordinates one by one (the same doubles),
+   and a pair is kept if its squared distance is below the bound's square (cKDTree's test, which
+   keeps a distance that rounds to the bound).  Ties go to the lower index.
 
-   `order` lists the rows sorted by their coordinate `axis`, and keys[r] is that coordinate of
-   row order[r]: a row is closer than bound only if that one coordinate is, so each query reads
-   only the run of keys within bound of its own (widened by a relative 1e-9, far beyond the
-   rounding of a difference and a square root).  A row with a NaN is never a query's nearest. */
+   A k-d tree over tree 1's rows: leaves of at most N3_LEAF rows, inner nodes split at the median
+   of their rows' widest spread, every node with the box of its rows.  A box's squared distance is
+   summed in the same order from the per-coordinate gaps, each no larger than the difference of
+   any row inside (rounding is monotone), so it never exceeds a row's: pruning a box farther than
+   the best so far is exact, and ties are searched. */
+#define N3_LEAF 8
+
+typedef struct {
+  double lo[N3_D], hi[N3_D];        /* the box of rows idx[begin, end) */
+  long long begin, end, left, right;   /* children; -1 for a leaf */
+} n3_node;
+
+/* The k-d nodes a tree of m rows needs (a split leaves at least N3_LEAF / 2 rows a side) and
+   their size, for planner/spatial/nearest.py to allocate. */
+SR_EXPORT void SR_FN(close_pairs_sizes)(long long m, long long* nodes, long long* node_bytes) {
+  *nodes = 2 * (m / (N3_LEAF / 2) + 1);
+  *node_bytes = (long long)sizeof(n3_node);
+}
+
+/* The sum of the squares of e (N3_D numbers) as cKDTree sums them, or INFINITY as soon as the
+   sum so far exceeds `above` (the sums only grow, rounding included). */
+static double n3_blocked_sum(const double* e, double above) {
+  double lane[4] = {0.0, 0.0, 0.0, 0.0}, s;
+  int k, j;
+  for (k = 0; k + 3 < N3_D; k += 4) {
+    for (j = 0; j < 4; ++j) lane[j] += e[k + j] * e[k + j];
+    if (lane[0] + lane[1] + lane[2] + lane[3] > above) return INFINITY;
+  }
+  s = lane[0] + lane[1] + lane[2] + lane[3];
+  for (; k < N3_D; ++k) s += e[k] * e[k];
+  return s;
+}
+
+static double n3_pair_dist2(const double* a, const double* x, double above) {
+  double e[N3_D];
+  int k;
+  for (k = 0; k < N3_D; ++k) e[k] = a[k] - x[k];
+  return n3_blocked_sum(e, above);
+}
+
+/* x's squared distance to the node's box: per coordinate the gap (0 inside, and for a NaN), never
+   above |a - x| of a row a inside. */
+static double n3_box_dist2(const n3_node* n, const double* x, double above) {
+  double e[N3_D];
+  int k;
+  for (k = 0; k < N3_D; ++k) {
+    double g = n->lo[k] - x[k];
+    if (x[k] - n->hi[k] > g) g = x[k] - n->hi[k];
+    e[k] = g > 0.0 ? g : 0.0;
+  }
+  return n3_blocked_sum(e, above);
+}
+
+/* Reorder idx[0, n) so that idx[m] holds the m-th smallest coordinate `axis`, the smaller or
+   equal before it (quickselect; a NaN stops the scans, which still end). */
+static void n3_select(const double* rows, long long* idx, long long n, long long m, int axis) {
+  long long lo = 0, hi = n - 1;
+  while (lo < hi) {
+    double pivot = rows[idx[(lo + hi) / 2] * N3_D + axis];
+    long long i = lo, j = hi;
+    while (i <= j) {
+      while (rows[idx[i] * N3_D + axis] < pivot) ++i;
+      while (rows[idx[j] * N3_D + axis] > pivot) --j;
+      if (i <= j) { long long t = idx[i]; idx[i] = idx[j]; idx[j] = t; ++i; --j; }
+    }
+    if (m <= j) hi = j; else if (m >= i) lo = i; else return;
+  }
+}
+
+/* Node *used (then counted) over idx[begin, end), and its subtree. */
+static long long n3_build(const double* rows, long long* idx, n3_node* nodes, long long* used, long long begin,
+                          long long end) {
+  long long id = (*used)++, r, mid;
+  n3_node* n = nodes + id;
+  int k, axis = 0;
+  for (k = 0; k < N3_D; ++k) { n->lo[k] = INFINITY; n->hi[k] = -INFINITY; }
+  for (r = begin; r < end; ++r)
+    for (k = 0; k < N3_D; ++k) {
+      double v = rows[idx[r] * N3_D + k];
+      if (v < n->lo[k]) n->lo[k] = v;
+      if (v > n->hi[k]) n->hi[k] = v;
+    }
+  n->begin = begin; n->end = end; n->left = n->right = -1;
+  if (end - begin <= N3_LEAF) return id;
+  for (k = 1; k < N3_D; ++k)
+    if (n->hi[k] - n->lo[k] > n->hi[axis] - n->lo[axis]) axis = k;
+  mid = begin + (end - begin) / 2;
+  n3_select(rows, idx + begin, end - begin, mid - begin, axis);
+  n->left = n3_build(rows, idx, nodes, used, begin, mid);
+  nodes[id].right = n3_build(rows, idx, nodes, used, mid, end);
+  return id;
+}
+
+/* Depth first, the nearer child first; a node farther than the best so far is skipped. */
+static void n3_search(const double* rows, const long long* idx, const n3_node* nodes, long long id,
+                      const double* x, long long* best, double* best_s) {
+  const n3_node* n = nodes + id;
+  double dl, dr;
+  long long r;
+  if (n->left < 0) {
+    for (r = n->begin; r < n->end; ++r) {
+      double s = n3_pair_dist2(rows + idx[r] * N3_D, x, *best_s);
+      if (s < *best_s || (s == *best_s && idx[r] < *best)) { *best_s = s; *best = idx[r]; }
+    }
+    return;
+  }
+  dl = n3_box_dist2(nodes + n->left, x, *best_s);
+  dr = n3_box_dist2(nodes + n->right, x, *best_s);
+  if (dl <= dr) {
+    if (dl <= *best_s) n3_search(rows, idx, nodes, n->left, x, best, best_s);
+    if (dr <= *best_s) n3_search(rows, idx, nodes, n->right, x, best, best_s);
+  } else {
+    if (dr <= *best_s) n3_search(rows, idx, nodes, n->right, x, best, best_s);
+    if (dl <= *best_s) n3_search(rows, idx, nodes, n->left, x, best, best_s);
+  }
+}
+
+/* For each of the m2 rows of `queries` (m2 x N3_D), the nearest of the m1 rows of `rows`
+   (m1 x N3_D) within `bound`: index[i] (-1 if none) and dist[i] (INFINITY if none).  idx (m1) and
+   nodes (close_pairs_sizes of m1, m1 >= 1) are scratch.  A row with a NaN is never a query's
+   nearest (its distance is NaN); a query with a NaN finds none. */
 SR_EXPORT void SR_FN(close_pairs_spatial)(const double* rows, long long m1, const double* queries, long long m2,
-                                          long long axis, const long long* order, const double* keys, double bound,
-                                          long long* index, double* dist) {
-  const double reach = bound * (1.0 + N3_MARGIN), limit = reach * reach;
-  long long i;
+                                          double bound, long long* idx, n3_node* nodes, long long* index,
+                                          double* dist) {
+  const double limit = bound * bound;
+  long long i, used = 0;
+  for (i = 0; i < m1; ++i) idx[i] = i;
+  n3_build(rows, idx, nodes, &used, 0, m1);
   for (i = 0; i < m2; ++i) {
     const double* x = queries + i * N3_D;
-    long long lo = 0, hi = m1, r, best = -1;
+    long long best = -1;
     double best_s = limit;
-    while (lo < hi) {                           /* the first key not below x's coordinate less reach */
-      long long mid = lo + (hi - lo) / 2;
-      if (keys[mid] < x[axis] - reach) lo = mid + 1; else hi = mid;
-    }
-    for (r = lo; r < m1 && keys[r] <= x[axis] + reach; ++r) {
-      const double* a = rows + order[r] * N3_D;
-      double lane[4] = {0.0, 0.0, 0.0, 0.0}, s;
-      int k, j;
-      for (k = 0; k + 3 < N3_D; k += 4)
-        for (j = 0; j < 4; ++j) lane[j] += (a[k + j] - x[k + j]) * (a[k + j] - x[k + j]);
-      s = lane[0] + lane[1] + lane[2] + lane[3];
-      for (; k < N3_D; ++k) s += (a[k] - x[k]) * (a[k] - x[k]);
-      if (s < best_s || (s == best_s && order[r] < best)) { best_s = s; best = order[r]; }
-    }
-    dist[i] = best >= 0 && sqrt(best_s) < bound ? sqrt(best_s) : INFINITY;
+    /* Below the bound's square only: a row at it exactly would be kept as best, and is not a pair. */
+    if (n3_box_dist2(nodes, x, best_s) <= best_s) n3_search(rows, idx, nodes, 0, x, &best, &best_s);
+    dist[i] = best >= 0 && best_s < limit ? sqrt(best_s) : INFINITY;   /* cKDTree's test */
     index[i] = dist[i] < INFINITY ? best : -1;
   }
 }

@@ -58,10 +58,11 @@ class SpatialNearest:
 
 
 def close_pairs(model, rows: np.ndarray, queries: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
-    """For each query row, the nearest row of ``rows`` closer than ``bound`` (Euclidean, summed as
-    SciPy's cKDTree sums it, see nearest3d.c; ties to the lower index): ``(dist, index)``, ``inf``
-    and -1 where none is.  The rows are tree nodes embedded as the tree connection embeds them
-    (:mod:`planner.spatial.connect`), of the model's node size."""
+    """For each query row, the nearest row of ``rows`` within ``bound`` as SciPy's cKDTree finds it
+    (its sums, and its test: the squared distance below ``bound**2``; a k-d tree in nearest3d.c),
+    ties to the lower index: ``(dist, index)``, ``inf`` and -1 where none is.  The rows are tree
+    nodes embedded as the tree connection embeds them (:mod:`planner.spatial.connect`), of the
+    model's node size."""
     dim = 7 + 2 * model.n
     rows, queries = (np.ascontiguousarray(a, dtype=np.float64) for a in (rows, queries))
     for name, a in (("rows", rows), ("queries", queries)):
@@ -70,12 +71,13 @@ def close_pairs(model, rows: np.ndarray, queries: np.ndarray, bound: float) -> t
     dist, index = np.full(len(queries), np.inf), np.full(len(queries), -1, dtype=np.int64)
     if not len(rows) or not len(queries):
         return dist, index
-    # The coordinate that spreads widest keeps each query's run of rows short.
-    axis = int(np.argmax(rows.max(axis=0) - rows.min(axis=0)))
-    order = np.argsort(rows[:, axis], kind="stable")
-    keys = np.ascontiguousarray(rows[order, axis])
-    fn = model.lib[f"{model.robot.c_name}_close_pairs_spatial"]
-    fn.argtypes, fn.restype = [_p, _ll, _p, _ll, _ll, _p, _p, ctypes.c_double, _p, _p], None
-    fn(addr(rows), len(rows), addr(queries), len(queries), axis, addr(order), addr(keys), float(bound), addr(index),
+    c_name = model.robot.c_name
+    sizes, nodes, node_bytes = model.lib[f"{c_name}_close_pairs_sizes"], _ll(), _ll()
+    sizes.argtypes, sizes.restype = [_ll, ctypes.POINTER(_ll), ctypes.POINTER(_ll)], None
+    sizes(len(rows), ctypes.byref(nodes), ctypes.byref(node_bytes))
+    idx, tree = np.empty(len(rows), dtype=np.int64), np.empty((nodes.value, -(-node_bytes.value // 8)))
+    fn = model.lib[f"{c_name}_close_pairs_spatial"]
+    fn.argtypes, fn.restype = [_p, _ll, _p, _ll, ctypes.c_double, _p, _p, _p, _p], None
+    fn(addr(rows), len(rows), addr(queries), len(queries), float(bound), addr(idx), addr(tree), addr(index),
        addr(dist))
     return dist, index

@@ -142,9 +142,9 @@ def brute_pairs(rows, queries, bound):
     for k in range(blocks, diff2.shape[2]):
         s = s + diff2[:, :, k]
     index = s.argmin(axis=1) if len(rows) else np.zeros(len(queries), dtype=int)
-    dist = np.sqrt(s[np.arange(len(queries)), index]) if len(rows) else np.full(len(queries), np.inf)
-    inside = dist < bound
-    return np.where(inside, dist, np.inf), np.where(inside, index, -1)
+    least = s[np.arange(len(queries)), index] if len(rows) else np.full(len(queries), np.inf)
+    inside = least < bound * bound                  # cKDTree's test
+    return np.where(inside, np.sqrt(least), np.inf), np.where(inside, index, -1)
 
 
 def test_close_pairs_are_the_brute_forces_and_scipys(ctx, space):
@@ -160,13 +160,54 @@ def test_close_pairs_are_the_brute_forces_and_scipys(ctx, space):
         if trial % 3 == 0:
             rows = np.concatenate([rows, rows[:5]])       # duplicated rows: the lower index wins
         bound = 10 ** rng.uniform(-2, 0.5)
+        if trial % 3 == 1:                                # a bound at a pair's distance, or an ulp off it
+            nearest_d = brute_pairs(rows, queries, np.inf)[0]
+            bound = nearest_d[int(rng.integers(0, len(queries)))]
+            bound = (bound, np.nextafter(bound, 0.0), np.nextafter(bound, np.inf))[trial % 9 // 3]
         dist, index = close_pairs(ctx.model, rows, queries, bound)
         want_d, want_i = brute_pairs(rows, queries, bound)
         assert np.array_equal(index, want_i) and dist.tobytes() == want_d.tobytes()
         oracle_d, oracle_i = cKDTree(rows).query(queries, distance_upper_bound=bound)
-        np.testing.assert_allclose(dist, oracle_d, rtol=1e-15)
         found = np.isfinite(dist)
+        assert np.array_equal(found, np.isfinite(oracle_d))
+        np.testing.assert_allclose(dist[found], oracle_d[found], rtol=1e-15)
         assert np.array_equal(rows[index[found]], rows[oracle_i[found]])   # the same row, or its duplicate
+
+
+def test_close_pairs_ties_go_to_the_lower_index_whichever_is_met_first(ctx, space):
+    """Two rows as far from the query, on either side of it along the coordinate of widest spread
+    (the k-d tree's first split), the higher index on the lower side: the lower index wins."""
+    rows = space.sample(np.random.default_rng(13), 50)
+    axis = int(np.argmax(rows.max(axis=0) - rows.min(axis=0)))
+    query = rows[10].copy()
+    query[axis] = 0.5
+    rows[10], rows[40] = query, query
+    rows[10, axis], rows[40, axis] = 0.75, 0.25       # exact: both 0.25 away
+    dist, index = close_pairs(ctx.model, rows, query[None], 1.0)
+    assert index[0] == 10 and dist[0] == 0.25
+
+
+def test_close_pairs_search_a_box_exactly_as_far_as_the_best_so_far(ctx, space):
+    """Sixteen rows the k-d tree splits into two leaves of eight along coordinate 0; the query is
+    0.25 from both boxes and from one row in each, the higher index in the leaf searched first: the
+    other leaf, exactly as far as the best so far, is searched too, and its lower index wins."""
+    rng = np.random.default_rng(14)
+    rows = rng.uniform(-1.0, 1.0, (16, space.dim))
+    rows[:, 0] = np.r_[rng.uniform(0.75, 2.0, 8), rng.uniform(-1.0, 0.25, 8)]
+    query = np.zeros(space.dim)
+    query[0] = 0.5
+    rows[3], rows[12] = query, query
+    rows[3, 0], rows[12, 0] = 0.75, 0.25
+    dist, index = close_pairs(ctx.model, rows, query[None], 1.0)
+    assert index[0] == 3 and dist[0] == 0.25
+
+
+def test_close_pairs_never_keep_a_nan_row_met_among_others(ctx, space):
+    """Six rows, one leaf, measured in order: a NaN row met after the best so far leaves it."""
+    rows = space.sample(np.random.default_rng(15), 6)
+    rows[4, 1] = np.nan                  # in the first block of four: no early exit before it
+    dist, index = close_pairs(ctx.model, rows, rows[1:2] + 1e-3, 1e3)
+    assert index[0] == 1
 
 
 def test_close_pairs_of_nothing_and_bad_shapes(ctx, space):
@@ -178,7 +219,10 @@ def test_close_pairs_of_nothing_and_bad_shapes(ctx, space):
     assert dist.shape == index.shape == (0,)
     with pytest.raises(ValueError, match="columns"):
         close_pairs(ctx.model, rows[:, :-1], rows, 1.0)
-    nan = rows.copy()
-    nan[3, 5] = np.nan
-    dist, index = close_pairs(ctx.model, nan, rows, 1e-9)
-    assert index[3] == -1 and np.all(index[[0, 1, 2, 4]] == [0, 1, 2, 4])    # a NaN row is nobody's nearest
+    for column in (5, int(np.argmax(rows.max(axis=0) - rows.min(axis=0)))):
+        nan = rows.copy()            # a NaN off the first split's coordinate and on it
+        nan[3, column] = np.nan
+        dist, index = close_pairs(ctx.model, nan, rows, 1e3)      # every row within the bound
+        assert index[3] != 3 and np.array_equal(np.delete(index, 3), np.delete(np.arange(10), 3))
+    dist, index = close_pairs(ctx.model, rows, np.where(np.arange(len(rows))[:, None] == 2, np.nan, rows), 1e-9)
+    assert index[2] == -1 and np.isinf(dist[2]) and index[1] == 1             # a NaN query finds none
