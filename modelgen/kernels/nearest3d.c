@@ -98,10 +98,11 @@ SR_EXPORT long long SR_FN(nearest_candidates_spatial)(const double* nodes, long 
 typedef struct {
   double lo[N3_D], hi[N3_D];        /* the box of rows idx[begin, end) */
   long long begin, end, left, right;   /* children; -1 for a leaf */
+  long long same;                   /* a leaf of equal rows (no NaN): the lowest of them, else -1 */
 } n3_node;
 
-/* The k-d nodes a tree of m rows needs (a split leaves at least N3_LEAF / 2 rows a side) and
-   their size, for planner/spatial/nearest.py to allocate. */
+/* The k-d nodes a tree of m rows needs (a split leaves at least N3_LEAF / 2 rows a side; a node of
+   equal rows is a leaf however many) and their size, for planner/spatial/nearest.py to allocate. */
 SR_EXPORT void SR_FN(close_pairs_sizes)(long long m, long long* nodes, long long* node_bytes) {
   *nodes = 2 * (m / (N3_LEAF / 2) + 1);
   *node_bytes = (long long)sizeof(n3_node);
@@ -142,7 +143,8 @@ static double n3_box_dist2(const n3_node* n, const double* x, double above) {
 }
 
 /* Reorder idx[0, n) so that idx[m] holds the m-th smallest coordinate `axis`, the smaller or
-   equal before it (quickselect; a NaN stops the scans, which still end). */
+   equal before it (quickselect).  With a NaN the order is not that, but the scans still end, and
+   nothing depends on it: the boxes are made from the rows themselves. */
 static void n3_select(const double* rows, long long* idx, long long n, long long m, int axis) {
   long long lo = 0, hi = n - 1;
   while (lo < hi) {
@@ -157,23 +159,29 @@ static void n3_select(const double* rows, long long* idx, long long n, long long
   }
 }
 
-/* Node *used (then counted) over idx[begin, end), and its subtree. */
+/* Node *used (then counted) over idx[begin, end), and its subtree.  Rows that are all equal (no
+   NaN among them; -0 equals 0, at the same distance from every query) make one leaf, measured once
+   at their lowest index: many tied rows would otherwise be searched row by row. */
 static long long n3_build(const double* rows, long long* idx, n3_node* nodes, long long* used, long long begin,
                           long long end) {
-  long long id = (*used)++, r, mid;
+  long long id = (*used)++, r, mid, lowest = idx[begin];
   n3_node* n = nodes + id;
-  int k, axis = 0;
+  int k, axis = 0, nan = 0;
   for (k = 0; k < N3_D; ++k) { n->lo[k] = INFINITY; n->hi[k] = -INFINITY; }
-  for (r = begin; r < end; ++r)
+  for (r = begin; r < end; ++r) {
     for (k = 0; k < N3_D; ++k) {
       double v = rows[idx[r] * N3_D + k];
       if (v < n->lo[k]) n->lo[k] = v;
       if (v > n->hi[k]) n->hi[k] = v;
+      nan |= v != v;
     }
-  n->begin = begin; n->end = end; n->left = n->right = -1;
-  if (end - begin <= N3_LEAF) return id;
+    if (idx[r] < lowest) lowest = idx[r];
+  }
+  n->begin = begin; n->end = end; n->left = n->right = -1; n->same = -1;
   for (k = 1; k < N3_D; ++k)
     if (n->hi[k] - n->lo[k] > n->hi[axis] - n->lo[axis]) axis = k;
+  if (!nan && n->hi[axis] - n->lo[axis] == 0.0) { n->same = lowest; return id; }
+  if (end - begin <= N3_LEAF) return id;
   mid = begin + (end - begin) / 2;
   n3_select(rows, idx + begin, end - begin, mid - begin, axis);
   n->left = n3_build(rows, idx, nodes, used, begin, mid);
@@ -187,6 +195,11 @@ static void n3_search(const double* rows, const long long* idx, const n3_node* n
   const n3_node* n = nodes + id;
   double dl, dr;
   long long r;
+  if (n->same >= 0) {
+    double s = n3_pair_dist2(rows + n->same * N3_D, x, *best_s);
+    if (s < *best_s || (s == *best_s && n->same < *best)) { *best_s = s; *best = n->same; }
+    return;
+  }
   if (n->left < 0) {
     for (r = n->begin; r < n->end; ++r) {
       double s = n3_pair_dist2(rows + idx[r] * N3_D, x, *best_s);
@@ -219,10 +232,9 @@ SR_EXPORT void SR_FN(close_pairs_spatial)(const double* rows, long long m1, cons
   for (i = 0; i < m2; ++i) {
     const double* x = queries + i * N3_D;
     long long best = -1;
-    double best_s = limit;
-    /* Below the bound's square only: a row at it exactly would be kept as best, and is not a pair. */
+    double best_s = limit;            /* with best = -1, the bound: only a row below it is taken */
     if (n3_box_dist2(nodes, x, best_s) <= best_s) n3_search(rows, idx, nodes, 0, x, &best, &best_s);
-    dist[i] = best >= 0 && best_s < limit ? sqrt(best_s) : INFINITY;   /* cKDTree's test */
-    index[i] = dist[i] < INFINITY ? best : -1;
+    dist[i] = best >= 0 ? sqrt(best_s) : INFINITY;
+    index[i] = best;
   }
 }

@@ -175,8 +175,8 @@ def test_close_pairs_are_the_brute_forces_and_scipys(ctx, space):
 
 
 def test_close_pairs_ties_go_to_the_lower_index_whichever_is_met_first(ctx, space):
-    """Two rows as far from the query, on either side of it along the coordinate of widest spread
-    (the k-d tree's first split), the higher index on the lower side: the lower index wins."""
+    """Two rows as far from the query, on either side of it along the coordinate of widest spread,
+    the higher index on the lower side (met first by a scan along it): the lower index wins."""
     rows = space.sample(np.random.default_rng(13), 50)
     axis = int(np.argmax(rows.max(axis=0) - rows.min(axis=0)))
     query = rows[10].copy()
@@ -200,6 +200,25 @@ def test_close_pairs_search_a_box_exactly_as_far_as_the_best_so_far(ctx, space):
     rows[3, 0], rows[12, 0] = 0.75, 0.25
     dist, index = close_pairs(ctx.model, rows, query[None], 1.0)
     assert index[0] == 3 and dist[0] == 0.25
+
+
+def test_close_pairs_of_many_equal_rows_give_the_lowest_of_them(ctx, space):
+    """Equal rows (one leaf, measured once) among others: the lowest index of the equal ones where
+    they are nearest; with a NaN in one of them, that one is no one's nearest."""
+    rng = np.random.default_rng(16)
+    same = space.sample(rng, 1)[0]
+    # Twenty equal rows below twenty others in every coordinate: the first split gives them a
+    # subtree of their own, in the order the split's selection left them.
+    rows = np.concatenate([same + rng.uniform(1.0, 2.0, (20, space.dim)), np.repeat(same[None], 20, axis=0)])
+    rows = rows[rng.permutation(len(rows))]
+    equal = np.flatnonzero((rows == same).all(axis=1))
+    queries = np.vstack([same + 1e-4, rows[np.setdiff1d(np.arange(len(rows)), equal)[:5]]])
+    dist, index = close_pairs(ctx.model, rows, queries, 100.0)
+    want_d, want_i = brute_pairs(rows, queries, 100.0)
+    assert np.array_equal(index, want_i) and dist.tobytes() == want_d.tobytes() and index[0] == equal[0]
+    rows[equal[0], 2] = np.nan
+    dist, index = close_pairs(ctx.model, rows, same[None] + 1e-4, 10.0)
+    assert index[0] == equal[1]
 
 
 def test_close_pairs_never_keep_a_nan_row_met_among_others(ctx, space):
