@@ -157,21 +157,24 @@ static void sr_consider(long long node, double d2, long long* best, double* best
    multiple of SR_ROWS; perm[r] row r's node), SR_ROWS at a time.  A group whose configuration
    part alone is farther than the best so far in every lane is skipped: none of its rows can be
    closer.  The lanes beyond n are measured and not considered. */
+/* The rows' even and odd sums over the coordinate pairs [k0, k1) (rows at col[k * leaf]). */
+static void sr_rows_pairs(sr_rows* even, sr_rows* odd, const double* col, int leaf, const double* x, int k0, int k1) {
+  int k;
+  for (k = k0; k < k1; k += 2) {
+    *even = sr_rows_diff2(*even, col + k * leaf, x[k]);
+    *odd = sr_rows_diff2(*odd, col + (k + 1) * leaf, x[k + 1]);
+  }
+}
+
 static void sr_scan_rows(const double* block, int leaf, int n, const double* x, const long long* perm,
                          long long* best, double* best_d2) {
-  int r0, r, k;
+  int r0, r;
   for (r0 = 0; r0 < n; r0 += SR_ROWS) {
     sr_rows even = sr_rows_zero(), odd = sr_rows_zero();
     double d[SR_ROWS];
-    for (k = 0; k < SR_CP; k += 2) {
-      even = sr_rows_diff2(even, block + k * leaf + r0, x[k]);
-      odd = sr_rows_diff2(odd, block + (k + 1) * leaf + r0, x[k + 1]);
-    }
+    sr_rows_pairs(&even, &odd, block + r0, leaf, x, 0, SR_CP);
     if (!sr_rows_any_within(sr_rows_sum(even, odd), *best_d2)) continue;
-    for (k = SR_CP; k < SR_D; k += 2) {
-      even = sr_rows_diff2(even, block + k * leaf + r0, x[k]);
-      odd = sr_rows_diff2(odd, block + (k + 1) * leaf + r0, x[k + 1]);
-    }
+    sr_rows_pairs(&even, &odd, block + r0, leaf, x, SR_CP, SR_D);
     sr_rows_store(d, sr_rows_sum(even, odd));
     for (r = 0; r < SR_ROWS && r0 + r < n; ++r) sr_consider(perm[r0 + r], d[r], best, best_d2);
   }

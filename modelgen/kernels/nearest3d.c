@@ -189,33 +189,34 @@ static long long n3_build(const double* rows, long long* idx, n3_node* nodes, lo
   return id;
 }
 
+/* Row `row` against the best so far: taken if closer, or as close and of a lower index. */
+static void n3_consider(const double* rows, long long row, const double* x, long long* best, double* best_s) {
+  double s = n3_pair_dist2(rows + row * N3_D, x, *best_s);
+  if (s < *best_s || (s == *best_s && row < *best)) { *best_s = s; *best = row; }
+}
+
 /* Depth first, the nearer child first; a node farther than the best so far is skipped. */
 static void n3_search(const double* rows, const long long* idx, const n3_node* nodes, long long id,
                       const double* x, long long* best, double* best_s) {
   const n3_node* n = nodes + id;
-  double dl, dr;
-  long long r;
+  double d_near, d_far;
+  long long r, near = n->left, far = n->right;
   if (n->same >= 0) {
-    double s = n3_pair_dist2(rows + n->same * N3_D, x, *best_s);
-    if (s < *best_s || (s == *best_s && n->same < *best)) { *best_s = s; *best = n->same; }
+    n3_consider(rows, n->same, x, best, best_s);
     return;
   }
   if (n->left < 0) {
-    for (r = n->begin; r < n->end; ++r) {
-      double s = n3_pair_dist2(rows + idx[r] * N3_D, x, *best_s);
-      if (s < *best_s || (s == *best_s && idx[r] < *best)) { *best_s = s; *best = idx[r]; }
-    }
+    for (r = n->begin; r < n->end; ++r) n3_consider(rows, idx[r], x, best, best_s);
     return;
   }
-  dl = n3_box_dist2(nodes + n->left, x, *best_s);
-  dr = n3_box_dist2(nodes + n->right, x, *best_s);
-  if (dl <= dr) {
-    if (dl <= *best_s) n3_search(rows, idx, nodes, n->left, x, best, best_s);
-    if (dr <= *best_s) n3_search(rows, idx, nodes, n->right, x, best, best_s);
-  } else {
-    if (dr <= *best_s) n3_search(rows, idx, nodes, n->right, x, best, best_s);
-    if (dl <= *best_s) n3_search(rows, idx, nodes, n->left, x, best, best_s);
+  d_near = n3_box_dist2(nodes + near, x, *best_s);
+  d_far = n3_box_dist2(nodes + far, x, *best_s);
+  if (d_far < d_near) {             /* the right child is nearer (a tie goes left) */
+    double d = d_near;
+    near = n->right; far = n->left; d_near = d_far; d_far = d;
   }
+  if (d_near <= *best_s) n3_search(rows, idx, nodes, near, x, best, best_s);
+  if (d_far <= *best_s) n3_search(rows, idx, nodes, far, x, best, best_s);
 }
 
 /* For each of the m2 rows of `queries` (m2 x N3_D), the nearest of the m1 rows of `rows`
