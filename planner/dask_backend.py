@@ -5,8 +5,10 @@ of :func:`planner.parallel.run_jobs`, for ``spacerrt bench --dask`` and ``spacer
 (listening on 127.0.0.1 only, no dashboard); ``--dask tcp://HOST:PORT`` connects to a running
 scheduler (``dask scheduler``) and its workers (``dask worker tcp://HOST:PORT``), on any machines.
 Before anything is submitted the connection is checked: a scheduler must answer, at least one
-worker must be there, and every worker must run the same spacerrt code (a hash of its sources)
-and the same versions of the packages results depend on.
+worker must be there, every worker must run the same spacerrt code (a hash of its sources)
+and the same versions of the packages results depend on, and all of them must compute with the
+same numerics (:func:`planner.numerics.numerics_identity`: the machine's SIMD, BLAS and libm
+variants), so that a run's doubles do not depend on the worker it landed on.
 
 The contract is run_jobs' own: results come back to this process, which writes them, so a
 campaign resumes whatever computed its runs.  Every job is seeded and free of side effects on
@@ -38,6 +40,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from .errors import UserError
+from .numerics import numerics_identity
 from .parallel import JobFailed, call_job, sigterm_as_interrupt
 
 __all__ = ["DaskTarget", "DaskBackend", "parse_target", "code_identity", "INSTALL_HINT", "CONNECT_TIMEOUT_S"]
@@ -133,12 +136,13 @@ class DaskBackend:
 
     def __init__(self, target: DaskTarget, client, cluster=None):
         self.target, self.client, self.cluster = target, client, cluster
+        self.numerics: dict | None = None     # the workers' numerics_identity, once checked
 
     @classmethod
     def open(cls, target: DaskTarget | str, *, packages=(), timeout: float | None = None) -> "DaskBackend":
         """Start or reach the cluster and check its workers (UserError naming --dask if it cannot
         be used: no scheduler answers within ``timeout`` s (default :data:`CONNECT_TIMEOUT_S`), no
-        worker, another spacerrt or package version)."""
+        worker, another spacerrt or package version, workers of different numerics)."""
         target = parse_target(target) if isinstance(target, str) else target
         timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
         distributed = _import_distributed()
@@ -187,6 +191,16 @@ class DaskBackend:
             if differ:
                 raise UserError(f"{where}: worker {worker} differs from this machine: {'; '.join(differ)}; every "
                                 f"machine needs the same spacerrt and packages")
+        kinds = self.client.run(numerics_identity)
+        first_worker, first = min(kinds.items())
+        for worker, identity in sorted(kinds.items()):
+            differ = [f"{k} {identity.get(k)} (on {first_worker}: {v})" for k, v in first.items()
+                      if identity.get(k) != v]
+            if differ:
+                raise UserError(f"{where}: worker {worker} computes with other numerics than {first_worker}: "
+                                f"{'; '.join(differ)}; their runs would differ in the last digits "
+                                f"(docs/reproducibility.md): use workers on machines of one kind")
+        self.numerics = first
 
     @property
     def label(self) -> str:
@@ -199,7 +213,7 @@ class DaskBackend:
         return {"kind": "dask", "target": self.target.text, "scheduler": info.get("address"),
                 "workers": len(workers), "hosts": sorted({w.get("host") for w in workers.values()}),
                 "threads": sum(w.get("nthreads", 0) for w in workers.values()),
-                "distributed": version("distributed")}
+                "distributed": version("distributed"), "numerics": self.numerics}
 
     def run(self, fn, jobs, *, on_result, on_error=None, initializer=None, initargs=(), label=None) -> None:
         """run_jobs' contract on the cluster (see the module docstring)."""

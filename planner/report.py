@@ -144,6 +144,7 @@ class RunInfo:
     backend: str | None = None          # "process pool" or "dask <scheduler address>"
     grid: dict | None = None            # the swept settings of this run (spacerrt bench --grid), by key
     budget_source: str | None = None    # OMPL runs: where settings.ompl_budget came from
+    numerics: dict | None = None        # the worker's planner.numerics.numerics_identity()
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,10 @@
 """A campaign folder's manifest (``campaign.json``): what its stored runs depend on (the
 fingerprint: scenario and robot hashes, setting overrides, each scenario's planner settings as its
-runs use them, smoothing, refinement, the OMPL budget and the swept keys) and one entry
-per session (command, machine, commit, date, runs computed).  A campaign whose fingerprint
-differs from the stored one is refused rather than mixed into the same folder, and a folder that
-is neither empty nor a campaign is refused before anything is written."""
+runs use them, smoothing, refinement, the OMPL budget, the swept keys, and the numerics of the
+machines that computed the runs) and one entry per session (command, machine, commit, date, runs
+computed).  A campaign whose fingerprint differs from the stored one is refused rather than mixed
+into the same folder, and a folder that is neither empty nor a campaign is refused before
+anything is written."""
 from __future__ import annotations
 
 import dataclasses
@@ -20,8 +21,8 @@ from ..io.results_folder import check_writable_parent
 from ..scenario import PlannerSettings, Scenario
 from .config import CampaignConfig, CampaignError, finished_runs
 
-__all__ = ["MANIFEST", "CAMPAIGN_FORMAT", "read_manifest", "fingerprint", "merge_fingerprint", "check_folder",
-           "git_commit", "machine_info", "now"]
+__all__ = ["MANIFEST", "CAMPAIGN_FORMAT", "read_manifest", "fingerprint", "merge_fingerprint", "with_numerics",
+           "check_folder", "git_commit", "machine_info", "now"]
 
 MANIFEST = "campaign.json"
 CAMPAIGN_FORMAT = "spacerrt-campaign/1"
@@ -138,6 +139,26 @@ def merge_fingerprint(out: Path, stored: dict | None, new: dict) -> dict:
                                 f"--out")
     merged["settings"] = {**stored.get("settings", {}), **new["settings"]}
     return merged
+
+
+def with_numerics(out: Path, stored: dict | None, merged: dict, computing: dict | None) -> dict:
+    """``merged`` (:func:`merge_fingerprint`'s) with the numerics of the folder's runs
+    (:func:`planner.numerics.numerics_identity` of the machines that computed them): the stored
+    fingerprint's, or for a folder without, ``computing`` (this session's, None when it computes
+    nothing) if the folder holds no run yet, else None (runs from before campaigns recorded it,
+    which nothing can check).  CampaignError if this session would compute with other numerics
+    than the stored runs: their last digits would differ from those of the runs beside them."""
+    if stored is not None and "numerics" in stored:
+        kept = stored["numerics"]
+        if kept is not None and computing is not None and computing != kept:
+            differ = "; ".join(f"{k} {computing.get(k)} (the folder's runs: {v})" for k, v in kept.items()
+                               if computing.get(k) != v)
+            raise CampaignError(f"{Path(out) / MANIFEST}: this session would compute with other numerics than the "
+                                f"runs in this folder: {differ}; their last digits would differ "
+                                f"(docs/reproducibility.md): use another --out, or run it on a machine of theirs")
+    else:
+        kept = computing if not any(finished_runs(out)) else None
+    return {**merged, "numerics": kept}
 
 
 def _settings_of_runs(out: Path, names) -> dict:

@@ -30,6 +30,7 @@ from pathlib import Path
 from .. import registry
 from ..io.atomic import TMP_SUFFIX, write_json_atomic
 from ..io.paths import display_path
+from ..numerics import numerics_identity
 from ..parallel import run_jobs
 from ..pipeline import plan
 from ..progress import ProgressBar
@@ -47,6 +48,7 @@ from .manifest import (
     merge_fingerprint,
     now,
     read_manifest,
+    with_numerics,
 )
 
 __all__ = ["CampaignSummary", "Runner", "RunTask", "run_campaign", "ompl_budget", "BUDGET_REFERENCE"]
@@ -88,7 +90,7 @@ class Runner:
         report["scenario_file"] = display_path(sc.path)
         report["run"] = {"wall_time_s": time.perf_counter() - t0, "verify": self.verify, "pid": os.getpid(),
                          "host": platform.node(), "grid": dict(spec.grid) or None,
-                         "budget_source": task.budget_source}
+                         "budget_source": task.budget_source, "numerics": numerics_identity()}
         return report
 
 
@@ -154,6 +156,8 @@ def run_campaign(config: CampaignConfig, out: Path | str, *, command: str | None
     summary = CampaignSummary(out=out, total=len(grid), skipped=len(grid) - len(todo))
     backend = _open_backend(config) if todo else None
     try:
+        computing = (backend.numerics if backend is not None else numerics_identity()) if todo else None
+        merged = with_numerics(out, manifest.get("fingerprint"), merged, computing)
         _run_sessions(config, scenarios, out, todo, summary, manifest, merged, backend, command, progress, log)
     finally:
         if backend is not None:
@@ -179,7 +183,8 @@ def _run_sessions(config, scenarios, out, todo, summary, manifest, merged, backe
                "config": config_record, "grid_runs": summary.total, "skipped": summary.skipped, "computed": 0,
                "failed": 0, "machine": machine_info(), "git_commit": git_commit(),
                "backend": backend.describe() if backend is not None else {"kind": "process pool",
-                                                                          "workers": workers}}
+                                                                          "workers": workers,
+                                                                          "numerics": numerics_identity()}}
     sessions = manifest.get("sessions", []) + [session]
 
     def save_manifest():
@@ -193,7 +198,7 @@ def _run_sessions(config, scenarios, out, todo, summary, manifest, merged, backe
     t0 = time.perf_counter()
     try:
         if todo:
-            _execute(config, scenarios, todo, out, summary, backend, progress, log)
+            _execute(config, scenarios, todo, out, summary, backend, progress, log, merged["numerics"])
         session["status"] = "failed runs" if summary.failed else "complete"
     except KeyboardInterrupt:
         session["status"] = "interrupted"
@@ -209,9 +214,11 @@ def _run_sessions(config, scenarios, out, todo, summary, manifest, merged, backe
 
 
 def _execute(config: CampaignConfig, scenarios: dict, todo: list[RunSpec], out: Path, summary: CampaignSummary,
-             backend, progress: bool, log) -> None:
+             backend, progress: bool, log, numerics: dict | None) -> None:
     """The runs in two rounds: first those that need no budget from other runs, then the OMPL
-    runs whose budget the first round's BiRRT PVM runs set."""
+    runs whose budget the first round's BiRRT PVM runs set.  A run computed with other numerics
+    than ``numerics`` (the folder's, if known: a Dask worker that joined after the check) is
+    reported failed and not written."""
     robots = {str(Path(sc.robot.path).resolve()) for sc in scenarios.values()}
     robot_files = tuple(RobotFile.read(path) for path in sorted(robots))
     for robot in robot_files:      # loaded here first: a stale model is rebuilt once, before any worker starts
@@ -222,6 +229,13 @@ def _execute(config: CampaignConfig, scenarios: dict, todo: list[RunSpec], out: 
     label = backend.label if backend is not None else "process pool"
 
     def finished(task, report):
+        theirs = report["run"].get("numerics")
+        if numerics is not None and theirs != numerics:
+            differ = "; ".join(f"{k} {theirs.get(k) if theirs else None} (the folder's: {v})"
+                               for k, v in numerics.items() if not theirs or theirs.get(k) != v)
+            failed(task, f"computed on {report['run'].get('host')} with other numerics than the folder's runs: "
+                         f"{differ}; not written (docs/reproducibility.md)")
+            return
         report["run"]["backend"] = label
         write_json_atomic(run_path(out, task.spec), report)
         summary.computed.append(task.spec)

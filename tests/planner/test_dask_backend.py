@@ -1,6 +1,7 @@
 """planner.dask_backend at the unit level: target parsing (what test_dask.py does not try), the code
 identity two machines must share, DaskBackend.open's checks of a cluster (against a stand-in client:
-no scheduler, no worker, other Dask, no spacerrt, other code) and what it closes, describe() and
+no scheduler, no worker, other Dask, no spacerrt, other code, workers of other numerics) and what it
+closes, describe() and
 close(), and run()'s contract on an in-process cluster (every result once, errors, JobFailed, the
 initializer per call).  Real clusters, worker processes and killed workers are in
 tests/planner/campaign/test_dask.py."""
@@ -15,6 +16,7 @@ import pytest
 from planner import dask_backend
 from planner.dask_backend import CONNECT_TIMEOUT_S, DaskBackend, DaskTarget, code_identity, parse_target
 from planner.errors import UserError
+from planner.numerics import numerics_identity
 from planner.parallel import JobFailed
 
 
@@ -92,7 +94,8 @@ class FakeClient:
         if self.behaviour.get("no spacerrt"):
             raise ModuleNotFoundError("No module named 'planner'")
         identity = fn(*args)
-        return {"tcp://w2:1": identity, "tcp://w1:1": {**identity, **self.behaviour.get("theirs", {})}}
+        theirs = self.behaviour.get("their numerics" if fn is numerics_identity else "theirs", {})
+        return {"tcp://w2:1": identity, "tcp://w1:1": {**identity, **theirs}}
 
     def close(self):
         self.closed = True
@@ -112,7 +115,8 @@ def test_open_checks_the_workers_with_this_machines_identity(fake_client):
     [client] = fake_client.made
     assert backend.client is client and backend.cluster is None and backend.target.address == "tcp://sched:8786"
     assert (client.address, client.timeout) == ("tcp://sched:8786", 3.0)
-    assert client.runs == [(code_identity, (("scipy",),))]
+    assert client.runs == [(code_identity, (("scipy",),)), (numerics_identity, ())]
+    assert backend.numerics == numerics_identity()
     assert backend.label == "dask tcp://sched:8786"
     with backend:
         pass
@@ -128,7 +132,11 @@ def test_open_checks_the_workers_with_this_machines_identity(fake_client):
     ({"theirs": {"numpy": "0.0", "python": None}},
      f"worker tcp://w1:1 differs from this machine: python None (here {platform.python_version()}); numpy 0.0 "
      f"(here {numpy.__version__}); every machine needs the same spacerrt and packages"),
-], ids=["no workers", "other Dask", "no spacerrt", "other code"])
+    ({"their numerics": {"blas": "openblas 0.3.31 Prescott"}},
+     f"worker tcp://w2:1 computes with other numerics than tcp://w1:1: blas {numerics_identity()['blas']} (on "
+     f"tcp://w1:1: openblas 0.3.31 Prescott); their runs would differ in the last digits "
+     f"(docs/reproducibility.md): use workers on machines of one kind"),
+], ids=["no workers", "other Dask", "no spacerrt", "other code", "other numerics"])
 def test_open_refuses_a_cluster_it_cannot_use_and_closes_the_connection(fake_client, behaviour, message):
     fake_client.behaviour = behaviour
     with pytest.raises(UserError) as info:
@@ -151,10 +159,12 @@ def test_describe_summarises_the_schedulers_workers():
                "c": {"host": "n2", "nthreads": 1}}
     info = {"address": "tcp://s:8786", "workers": workers}
     client = type("Client", (), {"scheduler_info": lambda self: info})()
-    d = DaskBackend(parse_target("tcp://s:8786"), client).describe()
-    assert {k: d[k] for k in ("kind", "target", "scheduler", "workers", "hosts", "threads")} == {
+    backend = DaskBackend(parse_target("tcp://s:8786"), client)
+    backend.numerics = {"blas": "checked"}
+    d = backend.describe()
+    assert {k: d[k] for k in ("kind", "target", "scheduler", "workers", "hosts", "threads", "numerics")} == {
         "kind": "dask", "target": "tcp://s:8786", "scheduler": "tcp://s:8786", "workers": 3, "hosts": ["n1", "n2"],
-        "threads": 4}
+        "threads": 4, "numerics": {"blas": "checked"}}
     assert d["distributed"] == __import__("distributed").__version__
 
 

@@ -1,6 +1,7 @@
 """planner.campaign.manifest: reading campaign.json (and refusing what is not one), which folders may
-hold a campaign, the fingerprint of what stored runs depend on and how two fingerprints merge or clash,
-and the provenance helpers (git commit, machine, date)."""
+hold a campaign, the fingerprint of what stored runs depend on and how two fingerprints merge or clash
+(the numerics of the machines that computed the runs among them), and the provenance helpers (git
+commit, machine, date)."""
 from __future__ import annotations
 
 import dataclasses
@@ -26,6 +27,7 @@ from planner.campaign.manifest import (
     merge_fingerprint,
     now,
     read_manifest,
+    with_numerics,
 )
 from planner.io.results_folder import OutputFolderError
 
@@ -219,6 +221,35 @@ def test_a_changed_file_is_refused_naming_it_and_both_hashes(tmp_path, key, what
         merge_fingerprint(tmp_path, stored, new_fp())
     assert f"the {what} of {name!r} changed" in str(info.value)
     assert "(sha256 abcdef012345 -> " + new_fp()[key][name][:12] + ")" in str(info.value)
+
+
+HERE = {"machine": "x86_64", "numpy simd": "numpy 2: X86_V2", "blas": "openblas 0.3 Haswell", "libm": "glibc 2.36 fma"}
+
+
+def test_a_new_folder_takes_the_numerics_of_the_session_that_computes_its_runs(tmp_path):
+    assert with_numerics(tmp_path, None, {"smooth": True}, HERE) == {"smooth": True, "numerics": HERE}
+    assert with_numerics(tmp_path, new_fp(), new_fp(), HERE)["numerics"] == HERE   # a manifest, no run yet
+    assert with_numerics(tmp_path, None, new_fp(), None)["numerics"] is None       # nothing computed
+
+
+def test_the_stored_numerics_are_kept_and_a_session_of_other_numerics_is_refused(tmp_path):
+    stored = {**new_fp(), "numerics": HERE}
+    assert with_numerics(tmp_path, stored, new_fp(), dict(HERE))["numerics"] == HERE
+    assert with_numerics(tmp_path, stored, new_fp(), None)["numerics"] == HERE      # a session with nothing to run
+    with pytest.raises(CampaignError) as info:
+        with_numerics(tmp_path, stored, new_fp(), {**HERE, "libm": "glibc 2.36 sse2"})
+    assert str(info.value) == (f"{tmp_path / MANIFEST}: this session would compute with other numerics than the "
+                               f"runs in this folder: libm glibc 2.36 sse2 (the folder's runs: glibc 2.36 fma); their "
+                               f"last digits would differ (docs/reproducibility.md): use another --out, or run it on "
+                               f"a machine of theirs")
+
+
+def test_runs_from_before_numerics_were_recorded_leave_them_unknown(tmp_path):
+    """A folder whose runs were computed before campaigns recorded numerics: nothing says on what
+    machine, so nothing is claimed or checked, whatever later sessions compute with."""
+    _stored_run(tmp_path, "a", {"dt": 0.3})
+    assert with_numerics(tmp_path, new_fp(), new_fp(), HERE)["numerics"] is None
+    assert with_numerics(tmp_path, {**new_fp(), "numerics": None}, new_fp(), HERE)["numerics"] is None
 
 
 def test_git_commit_is_heads_hash_or_none_outside_a_checkout(tmp_path):

@@ -17,6 +17,7 @@ from planner.campaign import config as cc
 from planner.campaign import runner as cp
 from planner.campaign import tables
 from planner.cli import main
+from planner.numerics import numerics_identity
 from planner.report import PlanReport
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -59,8 +60,8 @@ def fake(scenario="scenario-a", planner="birrt-pvm", iterations=1000, seed=1, po
               "final": {"tip_position_error_m": pos * 3, "tip_angle_error_rad": ang * 3,
                         "final_satellite_angle_rad": 0.1},
               "plan_time_s": search + 0.5, "search_time_s": search, "us_per_iteration": search / iterations * 1e6,
-              "settings": {"dt": 0.3, "planner": planner}, "run": {"wall_time_s": search + 1.0, "verify": False,
-                                                                     "pid": 1}})
+              "settings": {"dt": 0.3, "planner": planner},
+              "run": {"wall_time_s": search + 1.0, "verify": False, "pid": 1, "numerics": numerics_identity()}})
     r.update(extra)
     return PlanReport.from_dict(r)
 
@@ -222,6 +223,29 @@ def test_campaign_writes_one_report_per_run(tiny):
     manifest = json.loads((out / "campaign.json").read_text())
     assert manifest["fingerprint"]["overrides"] == ["smooth_sweeps=2"]
     assert manifest["sessions"][-1]["status"] == "complete" and manifest["sessions"][-1]["computed"] == 4
+    # What computed the runs: this machine's numerics, in the folder's fingerprint and in each run.
+    assert manifest["fingerprint"]["numerics"] == numerics_identity()
+    assert manifest["sessions"][-1]["backend"]["numerics"] == numerics_identity()
+    assert all(json.loads(f.read_text())["run"]["numerics"] == numerics_identity() for f in files)
+
+
+def test_a_folder_of_runs_computed_with_other_numerics_is_refused_and_nothing_is_written(tiny, tmp_path):
+    config, out0, _ = tiny
+    out = tmp_path / "copy"
+    import dataclasses
+    import shutil
+    shutil.copytree(out0, out)
+    manifest = json.loads((out / "campaign.json").read_text())
+    manifest["fingerprint"]["numerics"] = {**numerics_identity(), "blas": "openblas 0.3.31 Prescott"}
+    (out / "campaign.json").write_text(json.dumps(manifest))
+    before = {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()}
+    with pytest.raises(cc.CampaignError, match=r"this session would compute with other numerics than the runs in "
+                                               r"this folder: blas .* \(the folder's runs: openblas 0.3.31 Prescott\)"):
+        cp.run_campaign(dataclasses.replace(config, runs=3), out, command="test", progress=False, log=lambda *_: None)
+    assert {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()} == before
+    # With nothing left to compute there is nothing to mix: the tables are written again.
+    summary = cp.run_campaign(config, out, command="test", progress=False, log=lambda *_: None)
+    assert summary.skipped == 4 and not summary.computed
 
 
 def test_interrupted_campaign_resumes_only_the_missing_run(tiny, tmp_path):
@@ -283,6 +307,28 @@ def test_a_changed_setting_is_refused_and_nothing_is_written(tiny):
         cp.run_campaign(dataclasses.replace(config, refine=True), out, command="test", progress=False,
                         log=lambda *_: None)
     assert {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()} == before
+
+
+def test_a_run_computed_with_other_numerics_is_reported_failed_and_not_written(tmp_path, monkeypatch):
+    """A Dask worker that joined after the cluster was checked, on a machine of another kind: its
+    run is not mixed into the folder (a restart computes it again)."""
+    def runner_call(self, task):
+        spec = task.spec
+        report = fake(planner=spec.planner, iterations=spec.iterations, seed=spec.seed).as_dict()
+        if spec.seed == 2:
+            report["run"]["numerics"] = {**numerics_identity(), "libm": "glibc 2.36 sse2"}
+            report["run"]["host"] = "late-joiner"
+        return report
+
+    monkeypatch.setattr(cp.Runner, "__call__", runner_call)
+    config = cc.CampaignConfig((str(SCENARIO_A),), planners=("rrt-pvm",), iterations=(10,), runs=3, workers=1)
+    summary = cp.run_campaign(config, tmp_path / "c", progress=False, log=lambda *_: None)
+    assert [s.seed for s in summary.computed] == [1, 3]
+    [(spec, message)] = summary.failed
+    assert spec.seed == 2 and message == (f"computed on late-joiner with other numerics than the folder's runs: libm "
+                                          f"glibc 2.36 sse2 (the folder's: {numerics_identity()['libm']}); not written "
+                                          f"(docs/reproducibility.md)")
+    assert not (tmp_path / "c/runs/scenario-a/rrt-pvm/10/seed-2.json").exists()
 
 
 def test_a_failing_run_is_reported_and_left_for_a_restart(tmp_path, monkeypatch):
