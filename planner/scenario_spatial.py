@@ -116,7 +116,7 @@ def quaternion_from_matrix(m) -> np.ndarray:
         q[1 + j] = (m[j, i] + m[i, j]) / s
         q[1 + l] = (m[l, i] + m[i, l]) / s
     q = np.array(q)
-    q /= np.linalg.norm(q)
+    q /= math.hypot(*q)
     return q if q[0] >= 0 else -q
 
 

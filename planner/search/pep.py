@@ -26,6 +26,7 @@ from modelgen.spec import SpecError
 from ..model import Model
 from ..scenario import PlannerSettings, Scenario
 from ..validity import CollisionChecker
+from .batch_linalg import matmul, solve_spd
 
 __all__ = ["NoPEPError", "PEPSummary", "PEPResult", "pep_angles", "solve_tip_pose", "find_peps",
            "generate_peps", "branch_labels", "wrap_angle"]
@@ -110,11 +111,12 @@ def _step(J, r, damping):
     −(JᵀJ + λI)⁻¹Jᵀr for n < 3 (least squares); the two agree for n = 3."""
     m, n = J.shape[1], J.shape[2]
     Jt = np.swapaxes(J, 1, 2)
+    # Not @ and np.linalg.solve: BLAS's kernels vary by CPU, and so would the PEPs (batch_linalg).
     if n >= m:
-        A = J @ Jt + damping[:, None, None] * np.eye(m)
-        return -(Jt @ np.linalg.solve(A, r[..., None]))[..., 0]
-    A = Jt @ J + damping[:, None, None] * np.eye(n)
-    return -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
+        A = matmul(J, Jt) + damping[:, None, None] * np.eye(m)
+        return -matmul(Jt, solve_spd(A, r[..., None]))[..., 0]
+    A = matmul(Jt, J) + damping[:, None, None] * np.eye(n)
+    return -solve_spd(A, matmul(Jt, r[..., None]))[..., 0]
 
 
 def _satellite_column(model: Model, sat, q, com):

@@ -31,6 +31,7 @@ import numpy as np
 from ..resources import SPATIAL_PEP_ATTITUDES
 from ..spatial.quaternion import quat_angle
 from ..validity.spatial import SpatialChecker
+from .batch_linalg import matmul, solve_spd
 from .pep import NoPEPError
 
 __all__ = ["SpatialPEPs", "sample_attitudes", "find_spatial_peps"]
@@ -77,9 +78,14 @@ def sample_attitudes(center, max_tilt: float, count: int, rng: np.random.Generat
     w, v = c[0], c[1:]
     out = np.empty((count, 4))
     out[0] = c
-    out[1:, 0] = w * delta[:, 0] - delta[:, 1:] @ v
+    out[1:, 0] = w * delta[:, 0] - _dot3(delta[:, 1:], v)
     out[1:, 1:] = w * delta[:, 1:] + delta[:, :1] * v + _cross(v, delta[:, 1:])
     return out
+
+
+def _dot3(d: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``d @ v`` of rows of 3 and a 3-vector, summed in order (``@`` is BLAS's, whose kernels vary by CPU)."""
+    return d[:, 0] * v[0] + d[:, 1] * v[1] + d[:, 2] * v[2]
 
 
 def _cross(v: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -106,12 +112,16 @@ def _solve(residual, att, q):
         active = (norm >= TOLERANCE) & (lam < 1e8)
         if not active.any():
             break
-        Jt = np.swapaxes(J, 1, 2)
-        A = Jt @ J + (lam * (1 + np.sum(J * J, axis=(1, 2))))[:, None, None] * np.eye(J.shape[2])
-        dq = -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
-        dq *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
-        trial = np.where(active[:, None], q + dq, q)
         rows = np.flatnonzero(active)
+        # The step of the rows still iterating only (each row's doubles are its own), and not by @
+        # and np.linalg.solve: BLAS's kernels vary by CPU, and so would the PEPs (batch_linalg).
+        damping = (lam * (1 + np.sum(J * J, axis=(1, 2))))[rows]      # summed in J's layout, as always
+        Ja, Jt = J[rows], np.swapaxes(J[rows], 1, 2)
+        A = matmul(Jt, Ja) + damping[:, None, None] * np.eye(J.shape[2])
+        step = -solve_spd(A, matmul(Jt, r[rows][..., None]))[..., 0]
+        step *= np.minimum(1.0, MAX_STEP / np.maximum(np.abs(step).max(axis=1), 1e-300))[:, None]
+        trial = q.copy()
+        trial[rows] += step
         r_t, J_t = r.copy(order="K"), J.copy(order="K")
         r_t[rows], J_t[rows] = residual(att[rows], trial[rows])
         n_t = np.linalg.norm(r_t, axis=1)
@@ -193,7 +203,7 @@ def _consistent(model, residual, e0, q0, att, q, norm):
     for _ in range(CONSISTENT_ROUNDS):
         delta = increment.batch(np.tile(q0, (len(q), 1)), np.ascontiguousarray(q))
         w0, v0 = e0[0], e0[1:]
-        new = np.column_stack([w0 * delta[:, 0] - delta[:, 1:] @ v0,
+        new = np.column_stack([w0 * delta[:, 0] - _dot3(delta[:, 1:], v0),
                                w0 * delta[:, 1:] + delta[:, :1] * v0 + np.cross(v0, delta[:, 1:])])
         new /= np.linalg.norm(new, axis=1, keepdims=True)
         moved = quat_angle(new, att)

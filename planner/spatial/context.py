@@ -10,6 +10,7 @@ closer: search, connection, resampling, corner rounding, ``search_checker``) and
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,7 +168,7 @@ class SpatialContext:
         """The tip's errors against the goal at (ε, q)."""
         g = self.scenario.goal
         tip = self.model.fn["tip_pose"](np.asarray(e, float), np.asarray(q, float), self.com)
-        return SpatialTipErrors(float(np.linalg.norm(tip[:3] - np.asarray(g.tip_position))),
+        return SpatialTipErrors(math.hypot(*(tip[:3] - np.asarray(g.tip_position))),
                                 float(quat_angle(tip[3:], g.tip_quat)), float(quat_angle(e, self.e0)))
 
     def path_errors(self, q: np.ndarray) -> SpatialTipErrors:

@@ -10,6 +10,8 @@ system CoM where it was.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..model import Model
@@ -83,7 +85,7 @@ def simulate_full_spatial(model: Model, com, traj: SpatialTrajectory, rtol: floa
         "max_joint_deviation_rad": float(np.abs(Q[:, 7:] - traj.q).max()),
         "max_attitude_deviation_rad": float(quat_angle(e, traj.attitude).max()),
         "max_sat_position_deviation_m": float(np.linalg.norm(Q[:, :3] - traj.sat_position, axis=1).max()),
-        "final_tip_deviation_m": float(np.linalg.norm(tip[-1, :3] - traj.tip[-1, :3])),
+        "final_tip_deviation_m": math.hypot(*(tip[-1, :3] - traj.tip[-1, :3])),
         "final_tip_angle_deviation_rad": float(quat_angle(tip[-1, 3:], traj.tip[-1, 3:])),
         "max_linear_momentum": float(np.linalg.norm(momentum[:, :3], axis=1).max()),
         "max_angular_momentum": float(np.linalg.norm(momentum[:, 3:], axis=1).max()),

@@ -71,7 +71,7 @@ def check_spatial_kinematics(path, model, planned) -> None:
     rows = [0, len(planned.t) - 1]
     _, tip = spatial_bodies(model, planned.attitude[rows], planned.q[rows], planned.sat_position[rows])
     for k, row in enumerate(rows):
-        gap = float(np.linalg.norm(tip[k, :3] - planned.tip[row, :3]))
+        gap = math.hypot(*(tip[k, :3] - planned.tip[row, :3]))
         dang = float(quat_angle(tip[k, 3:], planned.tip[row, 3:]))
         if gap > TIP_CHECK_TOLERANCE or dang > TIP_CHECK_TOLERANCE:
             raise TrajectoryFileError(path, f"line {file_line(planned, row)}",
@@ -87,7 +87,7 @@ def _planned_figures(model, scenario, planned, checker) -> dict:
     points, _ = spatial_bodies(model, planned.attitude, planned.q, planned.sat_position)
     return {"final": {"tip_position_m": tip[:3].tolist(), "tip_quat": tip[3:].tolist(),
                       "sat_quat": planned.attitude[-1].tolist(), "sat_tilt_rad": tilt},
-            "goal_error": {"tip_position_m": float(np.linalg.norm(tip[:3] - np.asarray(goal.tip_position))),
+            "goal_error": {"tip_position_m": math.hypot(*(tip[:3] - np.asarray(goal.tip_position))),
                            "tip_angle_rad": float(quat_angle(np.asarray(goal.tip_quat, float), tip[3:])),
                            "sat_tilt_in_range": bool(tilt <= goal.satellite_max_tilt)},
             "min_clearance_m": float(obstacle_clearance(checker, planned.attitude, planned.sat_position,

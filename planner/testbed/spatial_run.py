@@ -11,6 +11,7 @@ plant's own satellite position (drift and parameter errors break the nominal CoM
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -124,7 +125,7 @@ def _metrics(scenario, planned, disturbance, states, tip, planned_tip, clearance
     final_tip, final_att = tip[-1], states[-1, 3:7]
     plan_tip, plan_att = planned.tip[-1], planned.attitude[-1]
     tilt = float(quat_angle(start, final_att))
-    position_error = float(np.linalg.norm(final_tip[:3] - np.asarray(goal.tip_position)))
+    position_error = math.hypot(*(final_tip[:3] - np.asarray(goal.tip_position)))
     angle_error = float(quat_angle(np.asarray(goal.tip_quat, float), final_tip[3:]))
     joint_error = states[:, 7:7 + n] - q_ref
     return {
@@ -140,7 +141,7 @@ def _metrics(scenario, planned, disturbance, states, tip, planned_tip, clearance
                        "within_tolerance": bool(position_error <= goal.position_tolerance
                                                 and angle_error <= goal.angle_tolerance
                                                 and tilt <= goal.satellite_max_tilt)},
-        "reference_error": {"tip_position_m": float(np.linalg.norm(final_tip[:3] - plan_tip[:3])),
+        "reference_error": {"tip_position_m": math.hypot(*(final_tip[:3] - plan_tip[:3])),
                             "tip_angle_rad": float(quat_angle(plan_tip[3:], final_tip[3:])),
                             "sat_attitude_rad": float(quat_angle(plan_att, final_att)),
                             "max_tip_deviation_m": float(np.linalg.norm(tip[:, :3] - planned_tip[:, :3], axis=1).max()),

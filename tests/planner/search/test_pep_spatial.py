@@ -179,8 +179,10 @@ def test_the_generated_residual_is_the_casadi_one_to_the_last_bit(hinge):
 
 def test_the_roots_are_those_of_the_full_batch_casadi_iteration(hinge):
     # Until generator 14 the search evaluated every row at every step, through CasADi.  It now
-    # evaluates the rows still iterating, in compiled code: the same roots to the last bit.
+    # evaluates, and steps, the rows still iterating, in compiled code: the same roots to the last
+    # bit.  The steps of both are batch_linalg's (BLAS's @ and solve vary by CPU).
     from planner.search import pep_spatial as ps
+    from planner.search.batch_linalg import matmul, solve_spd
     sc, sm, com, _ = hinge
     att, q0 = _starts(hinge, 3, 3)
     evaluate = _casadi_residual(sm.model, sc.goal, com)
@@ -193,8 +195,8 @@ def test_the_roots_are_those_of_the_full_batch_casadi_iteration(hinge):
             if not active.any():
                 break
             Jt = np.swapaxes(J, 1, 2)
-            A = Jt @ J + (lam * (1 + np.sum(J * J, axis=(1, 2))))[:, None, None] * np.eye(J.shape[2])
-            dq = -np.linalg.solve(A, (Jt @ r[..., None]))[..., 0]
+            A = matmul(Jt, J) + (lam * (1 + np.sum(J * J, axis=(1, 2))))[:, None, None] * np.eye(J.shape[2])
+            dq = -solve_spd(A, matmul(Jt, r[..., None]))[..., 0]
             dq *= np.minimum(1.0, ps.MAX_STEP / np.maximum(np.abs(dq).max(axis=1), 1e-300))[:, None]
             trial = np.where(active[:, None], q + dq, q)
             r_t, J_t = evaluate(att, trial)
