@@ -3,6 +3,7 @@ joint path (it depends on the path's geometry only, not on its timing: the syste
 nonholonomic) and the final tip errors against a goal."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +32,8 @@ def satellite_angles(model: Model, sat0: float, q: np.ndarray) -> np.ndarray:
 def tip_errors(model: Model, com, sat_angle: float, q: np.ndarray, goal) -> TipErrors:
     """The tip pose at (sat_angle, q) against ``goal`` (its tip_position and tip_angle)."""
     tip = model.tip_pose(float(sat_angle), np.asarray(q, dtype=float), com)
-    dang = float(np.angle(np.exp(1j * (tip[2] - goal.tip_angle))))
+    turn = complex(np.exp(1j * (tip[2] - goal.tip_angle)))
+    dang = math.atan2(turn.imag, turn.real)        # np.angle, by libm's atan2 on every CPU (planner.libm)
     return TipErrors(tip_position_error_m=float(np.hypot(tip[0] - goal.tip_position[0],
                                                           tip[1] - goal.tip_position[1])),
                      tip_angle_error_rad=abs(dang), final_satellite_angle_rad=float(sat_angle))

@@ -4,17 +4,16 @@
    geodesic attitude angle,
        d^2 = theta^2 + rest,  theta = 2 acos(c),  c = min(max(|<e_a, e_b>|, 0), 1),
    rest the squared differences of the other coordinates, over every node of a tree, then the
-   first node of least d.  NumPy's arccos is its own vector routine, which libm's acos differs
-   from in the last bit for about a tenth of arguments, so this kernel does not decide: it returns
-   the nodes that may be the nearest, for the statement to evaluate.
+   first node of least d.  The statement's acos is libm's (planner/libm.py; it was NumPy's arccos,
+   which on a CPU with AVX-512 is a vector routine of NumPy's own), and this kernel does not
+   decide: it returns the nodes that may be the nearest, for the statement to evaluate.
 
    For every node it computes c as NumPy does (the same products, the pairwise sum in NumPy's
    order, numpy_sum.h), the rest in any order, and the lower bound 8 (1 - c) + rest <= d^2
    (acos(c) = 2 asin(sqrt((1 - c) / 2)) and asin(s) >= s), lowered by a relative 1e-9 for the
    rounding of both sides.  It keeps the least upper bound met so far: libm's d^2 of a node whose
-   lower bound is below it, raised by a relative 1e-9 (libm's acos and NumPy's arccos are within a
-   few units in the last place of each other, a relative 1e-15; the rest's order changes it by
-   less).  Every node whose lower bound is not above that bound is a candidate: the nearest nodes
+   lower bound is below it, raised by a relative 1e-9 (the rest's order changes it by less than a
+   relative 1e-15).  Every node whose lower bound is not above that bound is a candidate: the nearest nodes
    (ties included) are among them, in increasing order.  For those it computes c and the rest as
    NumPy does, and the statement's first least d over them is its first least d over the tree, to
    the last bit.

@@ -17,6 +17,7 @@ import numpy as np
 
 from modelgen.nlp_blocks import moving_groups
 
+from ..libm import arctan2
 from ..model import Model
 from ..validity import CollisionChecker
 from ..validity.geometry import box_corners
@@ -138,7 +139,7 @@ def separations(moving: np.ndarray, fixed: np.ndarray):
     gap = np.where(ok, dist, sat_gap[rows, best])
     hi_n = np.einsum("tmk,tk->tm", moving, nrm).max(axis=1)
     lo_n = np.einsum("tck,tk->tc", fixed_b, nrm).min(axis=1)
-    return np.arctan2(nrm[:, 1], nrm[:, 0]), 0.5 * (hi_n + lo_n), gap
+    return arctan2(nrm[:, 1], nrm[:, 0]), 0.5 * (hi_n + lo_n), gap
 
 
 def compiled_separations(model: Model | None):
@@ -171,7 +172,7 @@ def _bound_separations(model: Model):
         out = np.empty((4, T))
         if fn(T, m, c, moving.ctypes.data, fixed.ctypes.data, *(out[k].ctypes.data for k in range(4))) != 0:
             return separations(moving, fixed)           # sizes the kernel does not take
-        return np.arctan2(out[1], out[0]), out[2], out[3]
+        return arctan2(out[1], out[0]), out[2], out[3]
 
     return run
 

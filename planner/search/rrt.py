@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..libm import arctan2
 from ..model import Model
 from ..scenario import Scenario
 from ..validity import CompiledChecker
@@ -27,7 +28,8 @@ def start_rrt(model: Model, scenario: Scenario, com, iterations: int | None):
 
     def cartesian_distance(nodes, xi=RRT_XI):
         tip = model.fn["tip_pose"].batch(nodes[:, 0], nodes[:, 1:model.n + 1], com)
-        dang = np.angle(np.exp(1j * (tip[:, 2] - goal_angle)))
+        turn = np.exp(1j * (tip[:, 2] - goal_angle))
+        dang = arctan2(turn.imag, turn.real)            # np.angle, by libm's atan2 on every CPU
         return xi[0] * np.linalg.norm(tip[:, :2] - goal_xy, axis=1) + xi[1] * np.abs(dang)
 
     return iterations, space, tree, cartesian_distance

@@ -2,7 +2,7 @@
 
 The search's nearest node: the compiled kernel (``modelgen/kernels/nearest3d.c``) bounds
 Eq. 21 below and above at every node and returns the few nodes that may be the nearest; the metric
-itself (:meth:`planner.spatial.space.SpatialSpace.distance`, NumPy's arccos included) is evaluated
+itself (:meth:`planner.spatial.space.SpatialSpace.distance`, libm's acos included) is evaluated
 on those alone.  The node and its distance are the brute force's over the whole tree, to the last
 bit (the first node of least distance; with a NaN, the first NaN, as NumPy's argmin)."""
 from __future__ import annotations

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..libm import arctan2
+
 __all__ = ["quat_mul", "quat_conj", "quat_angle", "slerp_steps", "quat_rate", "quat_rotate", "quat_cumprod",
            "rk4_increments", "interp_quaternions", "sign_continuous"]
 
@@ -28,7 +30,7 @@ def quat_angle(a, b) -> np.ndarray:
     """Geodesic angle (rad, in [0, π]) between attitudes (..., 4): 2 atan2(|v|, |w|) of a⁻¹ ⊗ b,
     accurate near zero (2 acos |⟨a, b⟩| cannot resolve angles below about 3e-8)."""
     rel = quat_mul(quat_conj(a), b)
-    return 2.0 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
+    return 2.0 * arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))   # libm's (planner.libm)
 
 
 def slerp_steps(a, b, t) -> np.ndarray:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..libm import arccos
 from ..search.pep_spatial import sample_attitudes
 
 __all__ = ["SpatialSpace"]
@@ -52,7 +53,7 @@ class SpatialSpace:
     def from_parts(c: np.ndarray, rest: np.ndarray) -> np.ndarray:
         """Eq. 21 from c = |<ε_a, ε_b>| clipped to [0, 1] and the other coordinates' summed squared
         differences (:class:`planner.spatial.nearest.SpatialNearest` has them from its kernel)."""
-        theta = 2.0 * np.arccos(c)
+        theta = 2.0 * arccos(c)                  # libm's acos on every CPU (planner.libm)
         return np.sqrt(theta ** 2 + rest)
 
     def sample(self, rng: np.random.Generator, count: int) -> np.ndarray:

@@ -1,0 +1,66 @@
+"""planner.libm: NumPy-shaped arccos and arctan2 that are libm's on every CPU.  Checked element by
+element against Python's math (libm), for shapes, broadcasting, scalars and the special values,
+and, where NumPy has an AVX-512 version of its own, that NumPy's differs and these do not."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planner.libm import arccos, arctan2
+from planner.numerics import numerics_identity
+
+RNG = np.random.default_rng(11)
+
+
+def test_arccos_is_maths_acos_element_by_element_in_the_inputs_shape():
+    x = np.concatenate([RNG.uniform(-1, 1, 4000), [-1.0, 0.0, 1.0, -0.0, 1e-300, np.nan]]).reshape(2, -1)
+    got = arccos(x)
+    assert got.shape == x.shape and got.dtype == float
+    expected = [[math.acos(v) for v in row] for row in x]
+    np.testing.assert_array_equal(got, expected)        # NaN where NaN
+
+
+def test_arctan2_is_maths_atan2_broadcast_like_numpys():
+    y = np.concatenate([RNG.normal(size=3000), [0.0, -0.0, np.inf, -np.inf, np.nan, 1e-310]])[:, None]
+    x = np.array([[1.0, -1.0, 0.0, -0.0, np.inf, 3e-7]])
+    got = arctan2(y, x)
+    assert got.shape == np.broadcast_shapes(y.shape, x.shape)
+    expected = [[math.atan2(a, b) for b in x[0]] for a in y[:, 0]]
+    np.testing.assert_array_equal(got, expected)
+    # And NumPy's to the last bit where NumPy runs libm's (within two units where it runs its own).
+    np.testing.assert_allclose(got, np.arctan2(y, x), rtol=5e-16, atol=0)
+
+
+def test_scalars_give_numpy_floats():
+    assert type(arccos(0.5)) is np.float64 and arccos(0.5) == math.acos(0.5)
+    assert type(arctan2(1.0, -2.0)) is np.float64 and arctan2(1.0, -2.0) == math.atan2(1.0, -2.0)
+
+
+def test_arccos_outside_its_domain_says_so():
+    with pytest.raises(ValueError):
+        arccos([0.5, 1.0000000000000002])
+
+
+SAMPLE = ("import planner, hashlib, numpy as np\nfrom planner.libm import arccos, arctan2\n"
+          "r = np.random.default_rng(5); c = r.uniform(-1, 1, 50000); y, x = r.normal(size=(2, 50000))\n"
+          "print(hashlib.sha256(arccos(c).tobytes() + arctan2(y, x).tobytes()).hexdigest(),"
+          " hashlib.sha256(np.arccos(c).tobytes() + np.arctan2(y, x).tobytes()).hexdigest())")
+
+
+def test_the_same_doubles_whether_numpy_runs_its_avx512_versions_or_not():
+    if "X86_V4" not in numerics_identity()["numpy simd"].split(": ")[1].split():
+        pytest.skip(f"NumPy runs no AVX-512 version here ({numerics_identity()['numpy simd']})")
+
+    def hashes(**env):
+        return subprocess.run([sys.executable, "-c", SAMPLE], env={**os.environ, **env}, check=True,
+                              capture_output=True, text=True).stdout.split()
+
+    ours, numpys = hashes()
+    ours_v3, numpys_v3 = hashes(NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR")
+    assert numpys_v3 != numpys          # NumPy's own change with the CPU's SIMD ...
+    assert ours_v3 == ours              # ... libm's do not
