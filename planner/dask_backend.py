@@ -191,16 +191,18 @@ class DaskBackend:
             if differ:
                 raise UserError(f"{where}: worker {worker} differs from this machine: {'; '.join(differ)}; every "
                                 f"machine needs the same spacerrt and packages")
-        kinds = self.client.run(numerics_identity)
-        first_worker, first = min(kinds.items())
-        for worker, identity in sorted(kinds.items()):
-            differ = [f"{k} {identity.get(k)} (on {first_worker}: {v})" for k, v in first.items()
-                      if identity.get(k) != v]
-            if differ:
-                raise UserError(f"{where}: worker {worker} computes with other numerics than {first_worker}: "
-                                f"{'; '.join(differ)}; their runs would differ in the last digits "
-                                f"(docs/reproducibility.md): use workers on machines of one kind")
-        self.numerics = first
+        kinds: dict[tuple, list[str]] = {}
+        for worker, identity in sorted(self.client.run(numerics_identity).items()):
+            kinds.setdefault(tuple(sorted(identity.items())), []).append(worker)
+        if len(kinds) > 1:
+            groups = sorted(kinds.items(), key=lambda kind: (-len(kind[1]), kind[1]))
+            keys = sorted({k for identity, _ in groups for k, _ in identity})
+            differ = [k for k in keys if len({dict(identity).get(k) for identity, _ in groups}) > 1]
+            described = "; ".join(f"{', '.join(workers)}: " + ", ".join(f"{k} {dict(identity).get(k)}" for k in differ)
+                                  for identity, workers in groups)
+            raise UserError(f"{where}: the workers compute with different numerics ({described}); their runs would "
+                            f"differ in the last digits (docs/reproducibility.md): use workers on machines of one kind")
+        self.numerics = dict(next(iter(kinds)))
 
     @property
     def label(self) -> str:

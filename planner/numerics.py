@@ -27,11 +27,16 @@ _LIBM_TIERS = (("fma", ("FMA", "AVX2")), ("fma4", ("FMA4",)), ("avx", ("AVX",)))
 each needs (sysdeps/x86_64/fpu/multiarch); SSE2 where none is usable."""
 
 
-@functools.cache
 def numerics_identity() -> dict:
-    """{"machine", "numpy simd", "blas", "libm"}: this process's numerics, as strings (computed
-    once: none of them changes while a process runs)."""
-    return {"machine": platform.machine(), "numpy simd": _numpy_targets(), "blas": _blas(), "libm": _libm()}
+    """{"machine", "numpy simd", "blas", "libm"}: this process's numerics, as strings (a new dict
+    each call, computed once: none of them changes while a process runs)."""
+    return dict(_identity())
+
+
+@functools.cache
+def _identity() -> tuple:
+    return (("machine", platform.machine()), ("numpy simd", _numpy_targets()), ("blas", _blas()),
+            ("libm", _libm()))
 
 
 def _numpy_targets() -> str:
@@ -44,19 +49,29 @@ def _numpy_targets() -> str:
 
 
 def _blas() -> str:
-    """NumPy's BLAS library, with the kernels OpenBLAS picked: the one the planner's matrix
-    products and solves run in.  A wheel's NumPy brings its own (in numpy.libs or numpy/.dylibs);
-    SciPy's, loaded or not by the time this is asked, is left out (the planner does no linear
-    algebra with it), so the answer does not depend on what was imported before.  A NumPy linked
-    to a system BLAS shares it with everything: then every BLAS loaded."""
+    """NumPy's BLAS library, with the kernels OpenBLAS picked.  A wheel's NumPy brings its own (in
+    numpy.libs or numpy/.dylibs); SciPy's, loaded or not by the time this is asked, is left out,
+    so the answer does not depend on what was imported before.  A NumPy whose BLAS is elsewhere
+    (a distribution's, shared): every BLAS that threadpoolctl finds once SciPy's is loaded too,
+    the same set whatever was imported before.  (CasADi's own OpenBLAS, which the refinement's
+    IPOPT uses, is built for one target, CORE2, on every CPU.)"""
     import numpy
-    from threadpoolctl import threadpool_info
     own = os.path.dirname(os.path.abspath(numpy.__file__))
-    blas = [i for i in threadpool_info() if i.get("user_api") == "blas"]
-    numpys = [i for i in blas if str(i.get("filepath", "")).startswith((own + os.sep, own + ".libs" + os.sep))]
+    inside = (own + os.sep, own + ".libs" + os.sep)
+    numpys = [i for i in _blas_libraries() if str(i.get("filepath", "")).startswith(inside)]
+    if not numpys:
+        try:
+            import scipy.linalg  # noqa: F401  (its BLAS, so that the set below does not depend on imports)
+        except ImportError:
+            pass
     found = sorted({" ".join(str(part) for part in (i.get("internal_api"), i.get("version"), i.get("architecture"))
-                             if part) for i in numpys or blas})
+                             if part) for i in numpys or _blas_libraries()})
     return "; ".join(found) or "none found"
+
+
+def _blas_libraries() -> list[dict]:
+    from threadpoolctl import threadpool_info
+    return [i for i in threadpool_info() if i.get("user_api") == "blas"]
 
 
 def _libm() -> str:
@@ -66,7 +81,7 @@ def _libm() -> str:
         return f"{platform.system()} {platform.release()}"
     if name != "glibc" or platform.machine() not in ("x86_64", "AMD64"):
         return f"{name} {release}"
-    usable = _cpu_flags() - _masked_hwcaps()
+    usable = _cpu_flags() - _masked_hwcaps(release)
     tier = next((label for label, needs in _LIBM_TIERS if all(f in usable for f in needs)), "sse2")
     return f"{name} {release} {tier}"
 
@@ -83,11 +98,18 @@ def _cpu_flags() -> set[str]:
     return set()
 
 
-def _masked_hwcaps() -> set[str]:
-    """The features ``GLIBC_TUNABLES=glibc.cpu.hwcaps=-A,-B`` tells glibc to ignore."""
+def _masked_hwcaps(release: str) -> set[str]:
+    """The features ``GLIBC_TUNABLES=glibc.cpu.hwcaps=-A,-B`` tells glibc ``release`` to ignore:
+    names as glibc matches them, case and all (``-AVX2_Usable`` before glibc 2.33, ``-AVX2`` since)."""
+    old = tuple(int(p) for p in release.split(".")[:2] if p.isdigit()) < (2, 33)
     masked: set[str] = set()
     for tunable in os.environ.get("GLIBC_TUNABLES", "").split(":"):
         key, _, value = tunable.partition("=")
         if key == "glibc.cpu.hwcaps":
-            masked |= {item[1:].upper() for item in value.split(",") if item.startswith("-")}
+            for item in value.split(","):
+                name = item[1:] if item.startswith("-") else None
+                if name and old and name.endswith("_Usable"):
+                    masked.add(name.removesuffix("_Usable"))
+                elif name and not old:
+                    masked.add(name)
     return masked

@@ -22,7 +22,7 @@ from ..scenario import PlannerSettings, Scenario
 from .config import CampaignConfig, CampaignError, finished_runs
 
 __all__ = ["MANIFEST", "CAMPAIGN_FORMAT", "read_manifest", "fingerprint", "merge_fingerprint", "with_numerics",
-           "check_folder", "git_commit", "machine_info", "now"]
+           "numerics_differences", "check_folder", "git_commit", "machine_info", "now"]
 
 MANIFEST = "campaign.json"
 CAMPAIGN_FORMAT = "spacerrt-campaign/1"
@@ -148,17 +148,24 @@ def with_numerics(out: Path, stored: dict | None, merged: dict, computing: dict 
     nothing) if the folder holds no run yet, else None (runs from before campaigns recorded it,
     which nothing can check).  CampaignError if this session would compute with other numerics
     than the stored runs: their last digits would differ from those of the runs beside them."""
-    if stored is not None and "numerics" in stored:
+    has_runs = any(finished_runs(out))
+    if stored is not None and "numerics" in stored and (has_runs or computing is None):
         kept = stored["numerics"]
         if kept is not None and computing is not None and computing != kept:
-            differ = "; ".join(f"{k} {computing.get(k)} (the folder's runs: {v})" for k, v in kept.items()
-                               if computing.get(k) != v)
             raise CampaignError(f"{Path(out) / MANIFEST}: this session would compute with other numerics than the "
-                                f"runs in this folder: {differ}; their last digits would differ "
-                                f"(docs/reproducibility.md): use another --out, or run it on a machine of theirs")
+                                f"runs in this folder: {numerics_differences(computing, kept, 'the folder')}; their "
+                                f"last digits would differ (docs/reproducibility.md): use another --out, or run it "
+                                f"on a machine of theirs")
     else:
-        kept = computing if not any(finished_runs(out)) else None
+        kept = computing if not has_runs else None     # no run yet (a first session stopped early): nothing to mix
     return {**merged, "numerics": kept}
+
+
+def numerics_differences(theirs: dict | None, ours: dict, whose: str) -> str:
+    """"key value (whose: value); ..." for every key the two numerics identities disagree on."""
+    theirs = theirs or {}
+    keys = [*ours, *(k for k in theirs if k not in ours)]
+    return "; ".join(f"{k} {theirs.get(k)} ({whose}'s: {ours.get(k)})" for k in keys if theirs.get(k) != ours.get(k))
 
 
 def _settings_of_runs(out: Path, names) -> dict:

@@ -47,6 +47,7 @@ from .manifest import (
     machine_info,
     merge_fingerprint,
     now,
+    numerics_differences,
     read_manifest,
     with_numerics,
 )
@@ -231,10 +232,9 @@ def _execute(config: CampaignConfig, scenarios: dict, todo: list[RunSpec], out: 
     def finished(task, report):
         theirs = report["run"].get("numerics")
         if numerics is not None and theirs != numerics:
-            differ = "; ".join(f"{k} {theirs.get(k) if theirs else None} (the folder's: {v})"
-                               for k, v in numerics.items() if not theirs or theirs.get(k) != v)
             failed(task, f"computed on {report['run'].get('host')} with other numerics than the folder's runs: "
-                         f"{differ}; not written (docs/reproducibility.md)")
+                         f"{numerics_differences(theirs, numerics, 'the folder')}; not written "
+                         f"(docs/reproducibility.md)")
             return
         report["run"]["backend"] = label
         write_json_atomic(run_path(out, task.spec), report)

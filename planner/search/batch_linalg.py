@@ -38,8 +38,8 @@ def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     in floating point (a pivot ≤ 0) or holds NaN gives NaN in its x, never an exception: the
     caller's step is then rejected like any other that does not reduce its residual."""
     A, b = np.asarray(A, dtype=float), np.asarray(b, dtype=float)
-    n = A.shape[-1]
-    if A.shape[-2] != n or b.shape[-2] != n:
+    n = A.shape[-1] if A.ndim >= 2 else -1
+    if A.ndim < 2 or b.ndim < 2 or A.shape[-2] != n or b.shape[-2] != n:
         raise ValueError(f"solve_spd: A {A.shape} must be square and match b {b.shape}")
     shape = np.broadcast_shapes(A.shape[:-2], b.shape[:-2])
     U = np.array(np.broadcast_to(A, shape + (n, n)))

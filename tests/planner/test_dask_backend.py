@@ -95,7 +95,10 @@ class FakeClient:
             raise ModuleNotFoundError("No module named 'planner'")
         identity = fn(*args)
         theirs = self.behaviour.get("their numerics" if fn is numerics_identity else "theirs", {})
-        return {"tcp://w2:1": identity, "tcp://w1:1": {**identity, **theirs}}
+        workers = {"tcp://w2:1": identity, "tcp://w1:1": {**identity, **theirs}}
+        if self.behaviour.get("third worker"):
+            workers["tcp://w3:1"] = identity
+        return workers
 
     def close(self):
         self.closed = True
@@ -133,10 +136,14 @@ def test_open_checks_the_workers_with_this_machines_identity(fake_client):
      f"worker tcp://w1:1 differs from this machine: python None (here {platform.python_version()}); numpy 0.0 "
      f"(here {numpy.__version__}); every machine needs the same spacerrt and packages"),
     ({"their numerics": {"blas": "openblas 0.3.31 Prescott"}},
-     f"worker tcp://w2:1 computes with other numerics than tcp://w1:1: blas {numerics_identity()['blas']} (on "
-     f"tcp://w1:1: openblas 0.3.31 Prescott); their runs would differ in the last digits "
-     f"(docs/reproducibility.md): use workers on machines of one kind"),
-], ids=["no workers", "other Dask", "no spacerrt", "other code", "other numerics"])
+     f"the workers compute with different numerics (tcp://w1:1: blas openblas 0.3.31 Prescott; tcp://w2:1: blas "
+     f"{numerics_identity()['blas']}); their runs would differ in the last digits (docs/reproducibility.md): use "
+     f"workers on machines of one kind"),
+    ({"their numerics": {"libm": "glibc 2.36 sse2"}, "third worker": True},        # the odd one named last
+     f"the workers compute with different numerics (tcp://w2:1, tcp://w3:1: libm {numerics_identity()['libm']}; "
+     f"tcp://w1:1: libm glibc 2.36 sse2); their runs would differ in the last digits (docs/reproducibility.md): "
+     f"use workers on machines of one kind"),
+], ids=["no workers", "other Dask", "no spacerrt", "other code", "other numerics", "one odd worker"])
 def test_open_refuses_a_cluster_it_cannot_use_and_closes_the_connection(fake_client, behaviour, message):
     fake_client.behaviour = behaviour
     with pytest.raises(UserError) as info:

@@ -52,15 +52,19 @@ SAMPLE = ("import planner, hashlib, numpy as np\nfrom planner.libm import arccos
           " hashlib.sha256(np.arccos(c).tobytes() + np.arctan2(y, x).tobytes()).hexdigest())")
 
 
-def test_the_same_doubles_whether_numpy_runs_its_avx512_versions_or_not():
-    if "X86_V4" not in numerics_identity()["numpy simd"].split(": ")[1].split():
-        pytest.skip(f"NumPy runs no AVX-512 version here ({numerics_identity()['numpy simd']})")
+def test_the_same_doubles_whether_numpy_runs_its_own_versions_or_not():
+    from numpy.lib.introspect import opt_func_info
+    own = {t["current"] for sigs in opt_func_info(func_name="^(arccos|arctan2)$", signature="float64").values()
+           for t in sigs.values()} - {None}
+    if all(t.startswith("baseline") for t in own):
+        pytest.skip(f"NumPy runs libm's arccos and arctan2 here ({numerics_identity()['numpy simd']})")
 
     def hashes(**env):
         return subprocess.run([sys.executable, "-c", SAMPLE], env={**os.environ, **env}, check=True,
                               capture_output=True, text=True).stdout.split()
 
+    dispatched = [t for t in numerics_identity()["numpy simd"].split(": ")[1].split() if not t.startswith("baseline")]
     ours, numpys = hashes()
-    ours_v3, numpys_v3 = hashes(NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR")
-    assert numpys_v3 != numpys          # NumPy's own change with the CPU's SIMD ...
-    assert ours_v3 == ours              # ... libm's do not
+    ours_baseline, numpys_baseline = hashes(NPY_DISABLE_CPU_FEATURES=" ".join(dispatched))
+    assert numpys_baseline != numpys        # NumPy's own change with the CPU's SIMD ...
+    assert ours_baseline == ours            # ... libm's do not

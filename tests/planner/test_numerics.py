@@ -48,7 +48,8 @@ def test_the_identity_names_the_machine_and_each_librarys_variant():
     assert mine["machine"] == platform.machine()
     import numpy
     assert mine["numpy simd"].startswith(f"numpy {numpy.__version__}: ")
-    assert numerics_identity() is mine          # computed once a process
+    mine["blas"] = "changed by a caller"
+    assert numerics_identity()["blas"] != "changed by a caller"     # each call's own dict
 
 
 def test_a_fresh_interpreter_finds_the_same_identity_whatever_it_imported_first():
@@ -64,6 +65,17 @@ def test_libm_without_fma_is_another_identity_and_other_doubles():
     masked = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX"}
     assert identity(**masked)["libm"] == mine.removesuffix(" fma") + " sse2"
     assert run(LIBM_DOUBLES, **masked) != run(LIBM_DOUBLES)
+
+
+def test_a_mask_glibc_ignores_is_ignored_here_too():
+    # glibc matches the names case and all: "-fma" masks nothing, and neither the identity nor the
+    # doubles change.
+    mine = numerics_identity()["libm"]
+    if not mine.startswith("glibc") or not mine.endswith(" fma"):
+        pytest.skip(f"needs glibc's FMA variant of libm on x86-64 (here {mine})")
+    ignored = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-fma,-avx2"}
+    assert identity(**ignored)["libm"] == mine
+    assert run(LIBM_DOUBLES, **ignored) == run(LIBM_DOUBLES)
 
 
 def test_numpy_without_its_dispatch_targets_is_another_identity_and_other_doubles():

@@ -232,16 +232,29 @@ def test_a_new_folder_takes_the_numerics_of_the_session_that_computes_its_runs(t
     assert with_numerics(tmp_path, None, new_fp(), None)["numerics"] is None       # nothing computed
 
 
+def test_a_folder_without_runs_takes_the_numerics_of_the_session_that_computes_them(tmp_path):
+    """A first session stopped before its first run left its numerics in the manifest: there is
+    nothing to mix, so another machine's session may take the folder."""
+    stored = {**new_fp(), "numerics": HERE}
+    other = {**HERE, "blas": "openblas 0.3 SkylakeX"}
+    assert with_numerics(tmp_path, stored, new_fp(), other)["numerics"] == other
+    assert with_numerics(tmp_path, stored, new_fp(), None)["numerics"] == HERE
+
+
 def test_the_stored_numerics_are_kept_and_a_session_of_other_numerics_is_refused(tmp_path):
+    _stored_run(tmp_path, "a", {"dt": 0.3})
     stored = {**new_fp(), "numerics": HERE}
     assert with_numerics(tmp_path, stored, new_fp(), dict(HERE))["numerics"] == HERE
     assert with_numerics(tmp_path, stored, new_fp(), None)["numerics"] == HERE      # a session with nothing to run
     with pytest.raises(CampaignError) as info:
         with_numerics(tmp_path, stored, new_fp(), {**HERE, "libm": "glibc 2.36 sse2"})
     assert str(info.value) == (f"{tmp_path / MANIFEST}: this session would compute with other numerics than the "
-                               f"runs in this folder: libm glibc 2.36 sse2 (the folder's runs: glibc 2.36 fma); their "
+                               f"runs in this folder: libm glibc 2.36 sse2 (the folder's: glibc 2.36 fma); their "
                                f"last digits would differ (docs/reproducibility.md): use another --out, or run it on "
                                f"a machine of theirs")
+    # A part only one of them names (another version's identity) is named too.
+    with pytest.raises(CampaignError, match=r"runs in this folder: gpu none \(the folder's: None\); their"):
+        with_numerics(tmp_path, stored, new_fp(), {**HERE, "gpu": "none"})
 
 
 def test_runs_from_before_numerics_were_recorded_leave_them_unknown(tmp_path):

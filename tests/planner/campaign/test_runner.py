@@ -240,7 +240,7 @@ def test_a_folder_of_runs_computed_with_other_numerics_is_refused_and_nothing_is
     (out / "campaign.json").write_text(json.dumps(manifest))
     before = {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()}
     with pytest.raises(cc.CampaignError, match=r"this session would compute with other numerics than the runs in "
-                                               r"this folder: blas .* \(the folder's runs: openblas 0.3.31 Prescott\)"):
+                                               r"this folder: blas .* \(the folder's: openblas 0.3.31 Prescott\)"):
         cp.run_campaign(dataclasses.replace(config, runs=3), out, command="test", progress=False, log=lambda *_: None)
     assert {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()} == before
     # With nothing left to compute there is nothing to mix: the tables are written again.

@@ -50,6 +50,34 @@ def test_solve_spd_solves_to_rounding(n):
     assert np.abs(residual).max() <= 1e-12 * np.abs(A).max() * np.abs(x).max()
 
 
+@pytest.mark.parametrize("n, rank", [(3, 2), (7, 6), (13, 12)])
+@pytest.mark.parametrize("relative_damping", [1e-16, 1e-14, 1e-12])
+def test_solve_spd_is_backward_stable_on_nearly_singular_damped_gram_matrices(n, rank, relative_damping):
+    """Where the PEPs' steps go: J^T J of a rank-deficient J (a 7-joint arm's 6-D tip, a singular
+    configuration) plus a damping near the rounding of its norm.  x is then arbitrary along the
+    near-null direction, but it must solve a nearby system: the backward error |Ax - b| /
+    (|A| |x| + |b|) of LAPACK's LU, within a few times."""
+    J = RNG.normal(size=(200, rank, n)) * RNG.uniform(0.1, 10, size=(200, 1, 1))
+    A = matmul(np.swapaxes(J, 1, 2), J)
+    A += (relative_damping * (1 + np.sum(J * J, axis=(1, 2))))[:, None, None] * np.eye(n)
+    b = RNG.normal(size=(200, n, 1))
+
+    def backward(x):
+        r = np.abs(matmul(A, x) - b).max(axis=(1, 2))
+        return r / (np.abs(A).max(axis=(1, 2)) * np.abs(x).max(axis=(1, 2)) + np.abs(b).max(axis=(1, 2)))
+
+    ours = solve_spd(A, b)
+    finite = np.isfinite(ours).all(axis=(1, 2))
+    assert finite.mean() > 0.9                  # a pivot lost to rounding gives NaN: a rejected step
+    try:
+        lapack = np.linalg.solve(A[finite], b[finite])
+    except np.linalg.LinAlgError:               # LAPACK gave up on one of them: ours did not
+        lapack = None
+    assert backward(ours[finite]).max() <= 1e-14
+    if lapack is not None:
+        assert backward(ours[finite]).max() <= max(10 * backward(lapack).max(), 1e-15)
+
+
 def test_solve_spd_broadcasts_one_matrix_over_many_right_hand_sides():
     A, _ = spd_stack(1, 4)
     b = RNG.normal(size=(9, 4, 1))
@@ -81,7 +109,8 @@ def test_a_matrix_that_is_not_positive_definite_or_holds_nan_gives_nan_and_leave
 @pytest.mark.parametrize("function, args", [(matmul, (np.ones((2, 3)), np.ones((2, 3)))),
                                             (matmul, (np.ones(3), np.ones(3))),
                                             (solve_spd, (np.ones((2, 3)), np.ones((2, 1)))),
-                                            (solve_spd, (np.eye(3), np.ones((2, 1))))])
+                                            (solve_spd, (np.eye(3), np.ones((2, 1)))),
+                                            (solve_spd, (np.eye(3), np.ones(3)))])
 def test_shapes_that_do_not_fit_are_refused(function, args):
     with pytest.raises(ValueError, match="shapes|must be square"):
         function(*args)
