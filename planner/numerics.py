@@ -44,7 +44,8 @@ def _numpy_targets() -> str:
     the targets it was built with that this CPU has and NPY_DISABLE_CPU_FEATURES leaves."""
     import numpy
     from numpy.lib.introspect import opt_func_info
-    current = {target["current"] for signatures in opt_func_info().values() for target in signatures.values()}
+    current = {target["current"] for signatures in opt_func_info().values() for target in signatures.values()
+               if target.get("current")}
     return f"numpy {numpy.__version__}: " + " ".join(sorted(current))
 
 
