@@ -68,3 +68,32 @@ def test_the_same_doubles_whether_numpy_runs_its_own_versions_or_not():
     ours_baseline, numpys_baseline = hashes(NPY_DISABLE_CPU_FEATURES=" ".join(dispatched))
     assert numpys_baseline != numpys        # NumPy's own change with the CPU's SIMD ...
     assert ours_baseline == ours            # ... libm's do not
+
+
+# NumPy's float64 functions with an AVX-512 version of NumPy's own that differs from libm's
+# (measured: docs/reproducibility.md); sin, cos, sqrt and the arithmetic do not differ.
+NUMPYS_OWN = {"arccos", "arcsin", "arctan", "arctan2", "angle", "tan", "exp", "exp2", "expm1", "log", "log2", "log10",
+              "log1p", "power", "tanh", "sinh", "cosh", "cbrt", "arcsinh", "arccosh", "arctanh"}
+
+
+def test_no_planner_module_computes_with_numpys_own_transcendental_functions():
+    """What a plan computes takes planner.libm's (or math's) instead, so that a CPU with AVX-512
+    computes the same plan.  The figures (planner/plots) may draw with NumPy's; np.exp of an
+    imaginary argument (a complex number of modulus 1) is NumPy's complex loop, libm's cos and sin."""
+    import ast
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2] / "planner"
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        if "plots" in path.parts or path.name == "libm.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and isinstance(node.func.value, ast.Name) and node.func.value.id == "np"
+                    and node.func.attr in NUMPYS_OWN):
+                continue
+            imaginary = any(isinstance(c, ast.Constant) and isinstance(c.value, complex)
+                            for arg in node.args for c in ast.walk(arg))
+            if not (node.func.attr == "exp" and imaginary):
+                found.append(f"{path.relative_to(root.parent)}:{node.lineno}: np.{node.func.attr}")
+    assert not found, found
