@@ -128,15 +128,20 @@ def wide_lane_flags(robot, cpu_check: bool = True) -> list[str]:
             f"-D{c}_rhs_lanes={c}_rhs_lanes_wide", f"-D{c}_rate_lanes={c}_rate_lanes_wide"]
 
 
-def cpu_fingerprint() -> str:
-    """What a native build depends on: the architecture and, on Linux, the CPU's feature flags."""
-    parts = [platform.machine()]
+def cpu_flags() -> str | None:
+    """The CPU's feature flags as /proc/cpuinfo lists them (x86's ``flags``, Arm's ``Features``),
+    "" if it lists none, None where it cannot be read (not Linux)."""
     try:
         with open("/proc/cpuinfo") as fh:
-            parts += [next((line.split(":", 1)[1].strip() for line in fh
-                            if line.startswith(("flags", "Features"))), "")]
+            return next((line.split(":", 1)[1].strip() for line in fh if line.startswith(("flags", "Features"))), "")
     except OSError:
-        parts.append(platform.processor())
+        return None
+
+
+def cpu_fingerprint() -> str:
+    """What a native build depends on: the architecture and, on Linux, the CPU's feature flags."""
+    flags = cpu_flags()
+    parts = [platform.machine(), platform.processor() if flags is None else flags]
     return hashlib.sha256(" ".join(parts).encode()).hexdigest()[:16]
 
 

@@ -20,6 +20,8 @@ import functools
 import os
 import platform
 
+from modelgen.compile import cpu_flags
+
 __all__ = ["numerics_identity"]
 
 _LIBM_TIERS = (("fma", ("FMA", "AVX2")), ("fma4", ("FMA4",)), ("avx", ("AVX",)))
@@ -82,21 +84,9 @@ def _libm() -> str:
         return f"{platform.system()} {platform.release()}"
     if name != "glibc" or platform.machine() not in ("x86_64", "AMD64"):
         return f"{name} {release}"
-    usable = _cpu_flags() - _masked_hwcaps(release)
+    usable = {flag.upper() for flag in (cpu_flags() or "").split()} - _masked_hwcaps(release)
     tier = next((label for label, needs in _LIBM_TIERS if all(f in usable for f in needs)), "sse2")
     return f"{name} {release} {tier}"
-
-
-def _cpu_flags() -> set[str]:
-    """The CPU's feature flags as /proc/cpuinfo lists them, upper case (empty where it cannot be read)."""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("flags"):
-                    return {flag.upper() for flag in line.split(":", 1)[1].split()}
-    except OSError:
-        pass
-    return set()
 
 
 def _masked_hwcaps(release: str) -> set[str]:
@@ -107,10 +97,6 @@ def _masked_hwcaps(release: str) -> set[str]:
     for tunable in os.environ.get("GLIBC_TUNABLES", "").split(":"):
         key, _, value = tunable.partition("=")
         if key == "glibc.cpu.hwcaps":
-            for item in value.split(","):
-                name = item[1:] if item.startswith("-") else None
-                if name and old and name.endswith("_Usable"):
-                    masked.add(name.removesuffix("_Usable"))
-                elif name and not old:
-                    masked.add(name)
+            names = [item[1:] for item in value.split(",") if item.startswith("-")]
+            masked |= {n.removesuffix("_Usable") for n in names if n.endswith("_Usable")} if old else set(names)
     return masked

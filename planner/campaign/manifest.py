@@ -148,17 +148,15 @@ def with_numerics(out: Path, stored: dict | None, merged: dict, computing: dict 
     nothing) if the folder holds no run yet, else None (runs from before campaigns recorded it,
     which nothing can check).  CampaignError if this session would compute with other numerics
     than the stored runs: their last digits would differ from those of the runs beside them."""
-    has_runs = any(finished_runs(out))
-    if stored is not None and "numerics" in stored and (has_runs or computing is None):
-        kept = stored["numerics"]
-        if kept is not None and computing is not None and computing != kept:
-            raise CampaignError(f"{Path(out) / MANIFEST}: this session would compute with other numerics than the "
-                                f"runs in this folder: {numerics_differences(computing, kept, 'the folder')}; their "
-                                f"last digits would differ (docs/reproducibility.md): use another --out, or run it "
-                                f"on a machine of theirs")
-    else:
-        kept = computing if not has_runs else None     # no run yet (a first session stopped early): nothing to mix
-    return {**merged, "numerics": kept}
+    known = (stored or {}).get("numerics")
+    if not any(finished_runs(out)):         # no run yet (or a first session stopped early): nothing to mix
+        return {**merged, "numerics": known if computing is None else computing}
+    if known is not None and computing is not None and computing != known:
+        raise CampaignError(f"{Path(out) / MANIFEST}: this session would compute with other numerics than the "
+                            f"runs in this folder: {numerics_differences(computing, known, 'the folder')}; their "
+                            f"last digits would differ (docs/reproducibility.md): use another --out, or run it "
+                            f"on a machine of theirs")
+    return {**merged, "numerics": known}     # None: runs from before campaigns recorded numerics
 
 
 def numerics_differences(theirs: dict | None, ours: dict, whose: str) -> str:
